@@ -1,0 +1,26 @@
+# One GoogleTest executable per *_test.cpp file; tests that need hardware the
+# machine lacks exit 77 (reported as skipped, with the reason on stdout).
+include(GoogleTest)
+
+function(gonio_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    GONIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    GONIO_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES SKIP_RETURN_CODE 77)
+endfunction()
+
+file(GLOB GONIO_VISION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vision/*_test.cpp)
+foreach(src ${GONIO_VISION_TESTS})
+  get_filename_component(n ${src} NAME_WE)
+  gonio_add_test(vision_${n} SOURCES ${src} LIBS gonio::vision opencv_imgcodecs)
+endforeach()
+
+file(GLOB GONIO_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cpp)
+foreach(src ${GONIO_CLI_TESTS})
+  get_filename_component(n ${src} NAME_WE)
+  gonio_add_test(cli_${n} SOURCES ${src} LIBS gonio::vision gonio::app opencv_imgcodecs)
+  add_dependencies(cli_${n} gonio)
+endforeach()

@@ -1,0 +1,75 @@
+// Rotation angle from unlabeled image points (Dong 2015, sec. 4.C, Algorithm 1):
+// possible matches by the circle score (eq. 19), a 361-bin histogram vote,
+// one-to-one matching, then Levenberg-Marquardt refinement of theta.
+// Every answer says how sure it is; where it is not sure it gives no angle.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "gonio/vision/axis_model.h"
+
+namespace gonio::vision {
+
+enum class AngleStatus {
+  kOk,
+  kTooFewPoints,   // fewer matched points than min_points
+  kAmbiguous,      // two histogram peaks of similar height, far apart
+  kResidual,       // residual RMS above max_rms_px
+  kUncertain,      // sigma_theta above max_sigma_deg
+  kIneligible,     // oblique view: d_max > eligibility_ratio * d_min (Dong sec. 5.B.1)
+  kNoPoints,       // no image points at all
+};
+const char* angleStatusName(AngleStatus s);  // one word: ok, too_few_points, ...
+
+struct AngleEstimatorOptions {
+  double tau_m_fraction = 0.1;       // tau_m = fraction * d (Dong: 0.1 d)
+  double tau_alpha_deg = 1.0;        // histogram half-width (Dong: 1 deg)
+  int min_points = 6;                // matched points needed for an answer
+  double max_rms_px = 1.5;           // residual RMS limit after refinement
+  double max_sigma_deg = 0.05;       // sigma_theta limit
+  double eligibility_ratio = 3.0;    // d_max / d_min limit; <= 0 disables
+  double ambiguity_ratio = 0.7;      // second peak / first peak above this -> ambiguous
+  double outlier_px = 3.0;           // matched points farther than this after LM are dropped
+  std::string validate() const;
+};
+
+struct AngleResult {
+  AngleStatus status = AngleStatus::kNoPoints;
+  double theta_rad = 0;    // valid only when status == kOk (also set, for diagnostics, otherwise)
+  double sigma_rad = 0;    // 1-sigma from the refinement's covariance and residuals
+  int points = 0;          // matched points used in the refinement
+  double rms_px = 0;       // residual RMS of those points
+  double d_ratio = 0;      // d_max / d_min of the matched grid
+  // Matched target id per input point (-1 = unmatched / spurious).
+  std::vector<int> match;
+  bool ok() const { return status == AngleStatus::kOk; }
+};
+
+// Precomputes the per-target-point quantities Algorithm 1 needs, so that each
+// frame costs only the matching and the refinement. Cheap to copy.
+class AngleEstimator {
+ public:
+  AngleEstimator(const AxisCalibration& calibration, const AngleEstimatorOptions& options = {});
+
+  // Full Algorithm 1 over the whole turn (-180, 180].
+  AngleResult estimate(const std::vector<Eigen::Vector2d>& uv) const;
+  // Refinement only, from labeled points (tracking: ids known from prediction).
+  AngleResult refine(const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& ids,
+                     double theta0_rad) const;
+  // Predicted pixel positions of every target point at theta.
+  std::vector<Eigen::Vector2d> predict(double theta_rad) const;
+
+  const AxisCalibration& calibration() const { return calib_; }
+  const AngleEstimatorOptions& options() const { return options_; }
+
+ private:
+  AxisCalibration calib_;
+  AngleEstimatorOptions options_;
+  Eigen::Matrix3d R_cw_;
+  std::vector<Eigen::Vector3d> P_w0_;   // target points in world at theta = 0
+  std::vector<double> radius_;          // their distance from the axis
+};
+
+}  // namespace gonio::vision

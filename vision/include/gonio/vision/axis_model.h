@@ -1,0 +1,89 @@
+// Single-axis motion model (Dong 2015, sec. 4.A, eqs. 14-15).
+//
+// World frame: rotation axis = Z_w, origin on the axis, chosen so that the
+// reference target's origin is at T_world_from_target = (t, 0, 0).
+//   X_w(theta) = Rz(theta) (R_world_from_target X_t + (t, 0, 0))
+//   X_cam      = R_cam_from_world X_w(theta) + T_cam_from_world
+// p_out layout (10 doubles): [rvec_world_from_target (3), rvec_cam_from_world (3),
+//                             t_mm, T_cam_from_world (3, mm)]
+// Z_w is oriented towards the camera, so positive theta is counter-clockwise as
+// seen from the camera (see canonicalizeAxisDirection()).
+#pragma once
+
+#include <ceres/rotation.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <vector>
+
+#include "gonio/vision/camera_model.h"
+#include "gonio/vision/target.h"
+
+namespace gonio::vision {
+
+struct AxisModel {
+  static constexpr int kNumParams = 10;
+
+  Eigen::Vector3d rvec_world_from_target = Eigen::Vector3d::Zero();
+  Eigen::Vector3d rvec_cam_from_world = Eigen::Vector3d::Zero();
+  double t_mm = 0.0;
+  Eigen::Vector3d T_cam_from_world = Eigen::Vector3d::Zero();
+
+  std::array<double, kNumParams> params() const;
+  static AxisModel fromParams(const double* p);
+
+  Eigen::Matrix3d R_world_from_target() const;
+  Eigen::Matrix3d R_cam_from_world() const;
+  // The axis in the camera frame: unit direction (Z_w) and the world origin.
+  Eigen::Vector3d axisDirectionInCamera() const { return R_cam_from_world().col(2); }
+  Eigen::Vector3d axisPointInCamera() const { return T_cam_from_world; }
+  // Target point in the world frame at theta = 0.
+  Eigen::Vector3d targetPointInWorld(const Eigen::Vector3d& X_target) const {
+    return R_world_from_target() * X_target + Eigen::Vector3d(t_mm, 0, 0);
+  }
+  // Camera-from-target pose of the target turned by theta (radians).
+  Eigen::Isometry3d camFromTarget(double theta_rad) const;
+};
+
+// Everything needed to turn image points into an angle. Self-contained.
+struct AxisCalibration {
+  CameraIntrinsics camera;
+  Target target;
+  AxisModel axis;
+};
+
+// Projection of a target point X_t (3 values, z = 0) at angle theta (radians);
+// templated for Ceres autodiff. `intr` has the CameraIntrinsics layout,
+// `pout` the AxisModel layout.
+template <typename T>
+inline void projectAxisPoint(const T* intr, const T* pout, const T& theta, const T* X_t, T* uv) {
+  T X_w0[3];
+  ceres::AngleAxisRotatePoint(pout, X_t, X_w0);
+  X_w0[0] += pout[6];
+  const T c = cos(theta), s = sin(theta);
+  const T X_w[3] = {c * X_w0[0] - s * X_w0[1], s * X_w0[0] + c * X_w0[1], X_w0[2]};
+  T X_c[3];
+  ceres::AngleAxisRotatePoint(pout + 3, X_w, X_c);
+  X_c[0] += pout[7];
+  X_c[1] += pout[8];
+  X_c[2] += pout[9];
+  projectCameraPoint(intr, X_c, uv);
+}
+
+Eigen::Matrix3d rotationFromRvec(const Eigen::Vector3d& rvec);
+Eigen::Vector3d rvecFromRotation(const Eigen::Matrix3d& R);
+inline Eigen::Matrix3d Rz(double theta) {
+  return Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+// Re-expresses the model so that Z_w points from the axis towards the camera
+// (flipping Z_w negates every angle); returns true if it flipped. Where the
+// axis is within ~3 deg of perpendicular to the line of sight, "towards the
+// camera" is undefined and Z_w is oriented to point up in the image (-y_cam).
+bool canonicalizeAxisDirection(AxisModel* axis);
+
+// Wraps an angle in radians to (-pi, pi].
+double wrapAngle(double a);
+
+}  // namespace gonio::vision

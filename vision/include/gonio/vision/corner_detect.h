@@ -1,0 +1,47 @@
+// Checkerboard corner detection.
+//  - detectBoardLabeled: the whole board, labeled (calibration images).
+//  - detectCorners: unlabeled sub-pixel X-corners (measurement images); works
+//    with part of the board occluded or outside the image; may return
+//    spurious points. No ids: Dong 2015 Algorithm 1 does the matching.
+//  - refineCorners: sub-pixel refinement at predicted positions (tracking).
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "gonio/vision/target.h"
+
+namespace gonio::vision {
+
+struct LabeledBoard {
+  std::vector<int> ids;             // target point ids, all of them when found
+  std::vector<Eigen::Vector2d> uv;  // pixels
+};
+
+// `gray` is CV_8UC1. On failure returns nullopt and says why in `why`.
+std::optional<LabeledBoard> detectBoardLabeled(const cv::Mat& gray, const Target& target,
+                                               std::string* why = nullptr);
+
+struct CornerDetectorOptions {
+  double min_spacing_px = 6;   // smallest expected corner spacing in the image
+  double min_contrast = 12;    // grey levels between dark and bright squares
+  int max_corners = 2000;      // bound on the output
+};
+
+struct Corner {
+  Eigen::Vector2d uv;   // pixels, sub-pixel
+  double strength = 0;  // detector response (larger = clearer corner)
+};
+
+std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptions& options = {});
+
+// Refines each predicted position within +-radius_px; `ok[k]` false where no
+// corner was found there. Output has the same size as `predicted_uv`.
+std::vector<Eigen::Vector2d> refineCorners(const cv::Mat& gray,
+                                           const std::vector<Eigen::Vector2d>& predicted_uv,
+                                           double radius_px, std::vector<bool>* ok);
+
+}  // namespace gonio::vision
