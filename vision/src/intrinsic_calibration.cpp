@@ -1,0 +1,439 @@
+#include "gonio/vision/intrinsic_calibration.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <opencv2/calib3d.hpp>
+#include <limits>
+#include <set>
+
+namespace gonio::vision {
+namespace {
+
+constexpr const char* kParamNames[CameraIntrinsics::kNumParams] = {
+    "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
+
+// Reprojection error of one target point in one view, in the shape of Ceres'
+// examples/simple_bundle_adjuster.cc. Parameter blocks: the 9 intrinsics
+// (CameraIntrinsics layout) and the view's pose cam_from_target as
+// [angle-axis (3), translation (3, mm)]. Residual: projected - observed, pixels.
+struct ReprojectionError {
+  ReprojectionError(const Eigen::Vector2d& uv, const Eigen::Vector3d& point_in_target)
+      : uv(uv), point_in_target(point_in_target) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* cam_from_target, T* residual) const {
+    const T X_target[3] = {T(point_in_target.x()), T(point_in_target.y()),
+                           T(point_in_target.z())};
+    T X_cam[3];
+    ceres::AngleAxisRotatePoint(cam_from_target, X_target, X_cam);
+    X_cam[0] += cam_from_target[3];
+    X_cam[1] += cam_from_target[4];
+    X_cam[2] += cam_from_target[5];
+    if (!(X_cam[2] > T(0))) return false;  // behind the camera: Ceres rejects the step
+    T uv_pred[2];
+    projectCameraPoint(intrinsics, X_cam, uv_pred);
+    residual[0] = uv_pred[0] - T(uv.x());
+    residual[1] = uv_pred[1] - T(uv.y());
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector2d& uv,
+                                     const Eigen::Vector3d& point_in_target) {
+    return new ceres::AutoDiffCostFunction<ReprojectionError, 2, 9, 6>(
+        new ReprojectionError(uv, point_in_target));
+  }
+
+  Eigen::Vector2d uv;
+  Eigen::Vector3d point_in_target;
+};
+
+std::string fmt(const char* f, double a) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, f, a);
+  return buf;
+}
+
+// Indices of the intrinsics the options keep constant (at 0).
+std::vector<int> fixedIntrinsics(const IntrinsicCalibrationOptions& o) {
+  std::set<int> s;
+  if (o.fix_distortion) s.insert({4, 5, 6, 7, 8});
+  if (o.fix_tangential) s.insert({6, 7});
+  if (o.fix_k3) s.insert(8);
+  return {s.begin(), s.end()};
+}
+
+std::string checkInput(const Target& target, const std::vector<LabeledView>& views, int width,
+                       int height) {
+  if (std::string e = target.validate(); !e.empty()) return "target: " + e;
+  if (width <= 0 || height <= 0)
+    return "the image size must be positive, got " + std::to_string(width) + " x " +
+           std::to_string(height);
+  if (views.size() < 3)
+    return "intrinsic calibration needs at least 3 views of the target (10 or more, tilted in "
+           "different directions, are recommended), got " +
+           std::to_string(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    const LabeledView& view = views[v];
+    const std::string label =
+        "view " + std::to_string(v) + (view.name.empty() ? "" : " (" + view.name + ")");
+    if (view.ids.size() != view.uv.size())
+      return label + ": " + std::to_string(view.ids.size()) + " ids but " +
+             std::to_string(view.uv.size()) + " image points";
+    if (view.ids.size() < 6)
+      return label + " has " + std::to_string(view.ids.size()) +
+             " points; each view needs at least 6 (drop it or detect more corners)";
+    std::set<int> seen;
+    for (size_t k = 0; k < view.ids.size(); ++k) {
+      const int id = view.ids[k];
+      if (id < 0 || id >= target.numPoints())
+        return label + ": point id " + std::to_string(id) + " is outside the target's 0.." +
+               std::to_string(target.numPoints() - 1);
+      if (!seen.insert(id).second)
+        return label + ": point id " + std::to_string(id) + " appears twice";
+      if (!view.uv[k].allFinite())
+        return label + ": image point of id " + std::to_string(id) + " is not a finite number";
+    }
+  }
+  return {};
+}
+
+bool sane(const CameraIntrinsics& c, int w, int h) {
+  const auto p = c.params();
+  for (double x : p)
+    if (!std::isfinite(x)) return false;
+  const double size = std::max(w, h);
+  return c.fx > 0.05 * size && c.fy > 0.05 * size && c.fx < 1000 * size && c.fy < 1000 * size;
+}
+
+// Start: Zhang's closed form for the camera matrix (cv::initCameraMatrix2D:
+// the image of the absolute conic from the views' homographies, principal
+// point at the image centre, no distortion), then each view's pose by planar
+// PnP (IPPE) with that camera. OpenCV's own refinement is deliberately not
+// used: the bundle adjustment below does the refinement, with the robust loss,
+// and the comparison with cv::calibrateCamera in the tests stays independent.
+// When the closed form fails (parallel views make it degenerate) a pinhole
+// with a ~53 deg field of view is used instead and `*generic` is set.
+bool closedFormStart(const Target& target, const std::vector<LabeledView>& views, int w, int h,
+                     CameraIntrinsics* cam, std::vector<std::array<double, 6>>* poses,
+                     bool* generic) {
+  std::vector<std::vector<cv::Point3f>> obj(views.size());
+  std::vector<std::vector<cv::Point2f>> img(views.size());
+  for (size_t v = 0; v < views.size(); ++v)
+    for (size_t k = 0; k < views[v].ids.size(); ++k) {
+      const Eigen::Vector3d X = target.point(views[v].ids[k]);
+      obj[v].emplace_back(float(X.x()), float(X.y()), float(X.z()));
+      img[v].emplace_back(float(views[v].uv[k].x()), float(views[v].uv[k].y()));
+    }
+  CameraIntrinsics c;
+  c.width = w;
+  c.height = h;
+  *generic = true;
+  try {
+    const cv::Mat K = cv::initCameraMatrix2D(obj, img, cv::Size(w, h), 1.0);
+    c.fx = K.at<double>(0, 0);
+    c.fy = K.at<double>(1, 1);
+    c.cx = K.at<double>(0, 2);
+    c.cy = K.at<double>(1, 2);
+    *generic = !sane(c, w, h);
+  } catch (const cv::Exception&) {
+  }
+  if (*generic) {
+    c.fx = c.fy = std::max(w, h);
+    c.cx = 0.5 * (w - 1);
+    c.cy = 0.5 * (h - 1);
+  }
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+  poses->resize(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    cv::Mat rvec, tvec;
+    try {
+      if (!cv::solvePnP(obj[v], img[v], K, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_IPPE))
+        return false;
+    } catch (const cv::Exception&) {
+      return false;
+    }
+    for (int i = 0; i < 3; ++i) {
+      (*poses)[v][i] = rvec.at<double>(i);
+      (*poses)[v][3 + i] = tvec.at<double>(i);
+    }
+    for (double x : (*poses)[v])
+      if (!std::isfinite(x)) return false;
+    if ((*poses)[v][5] <= 0) return false;
+  }
+  *cam = c;
+  return true;
+}
+
+Eigen::Vector2d residualOf(const double* intr, const std::array<double, 6>& pose,
+                           const Eigen::Vector3d& X_target, const Eigen::Vector2d& uv) {
+  double X_cam[3];
+  ceres::AngleAxisRotatePoint(pose.data(), X_target.data(), X_cam);
+  for (int i = 0; i < 3; ++i) X_cam[i] += pose[3 + i];
+  double pred[2];
+  projectCameraPoint(intr, X_cam, pred);
+  return {pred[0] - uv.x(), pred[1] - uv.y()};
+}
+
+}  // namespace
+
+std::string IntrinsicCalibrationOptions::validate() const {
+  if (std::string e = loss.validate(); !e.empty()) return e;
+  if (max_iterations < 1 || max_iterations > 100000)
+    return "max_iterations must be between 1 and 100000, got " + std::to_string(max_iterations);
+  return {};
+}
+
+IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
+                                               const std::vector<LabeledView>& views,
+                                               int image_width, int image_height,
+                                               const IntrinsicCalibrationOptions& options) {
+  IntrinsicCalibrationResult result;
+  if (std::string e = options.validate(); !e.empty()) {
+    result.error = "calibration options: " + e;
+    return result;
+  }
+  if (std::string e = checkInput(target, views, image_width, image_height); !e.empty()) {
+    result.error = e;
+    return result;
+  }
+
+  // --- Start -----------------------------------------------------------------
+  CameraIntrinsics start;
+  std::vector<std::array<double, 6>> poses;
+  bool generic_start = false;
+  if (!closedFormStart(target, views, image_width, image_height, &start, &poses,
+                       &generic_start)) {
+    result.error =
+        "could not find a starting pose for every view (are the point ids consistent with "
+        "the target?)";
+    return result;
+  }
+  if (generic_start)
+    result.warnings.push_back(
+        "Zhang's closed form failed on these views (typically because the target is seen "
+        "from nearly the same direction in all of them); started from a generic guess");
+  const std::vector<int> fixed = fixedIntrinsics(options);
+  std::array<double, CameraIntrinsics::kNumParams> intr = start.params();
+  for (int i : fixed) intr[i] = 0.0;
+
+  // --- Bundle adjustment (Li 2014, sec. 4.3 with the selected M-estimator) ----
+  // Least squares first, from the closed form; then, for a robust loss, the
+  // same problem with the loss scale halved from ~2x the least-squares RMS down
+  // to c (graduated non-convexity): a re-descending loss started far from the
+  // solution would otherwise down-weight inliers and outliers alike.
+  std::vector<double> scales{0.0};  // 0: plain least squares
+  ceres::Solver::Summary summary;
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  std::unique_ptr<ceres::Problem> problem;
+  int total_iterations = 0;
+  for (size_t stage = 0; stage < scales.size(); ++stage) {
+    RobustLossOptions loss = options.loss;
+    if (scales[stage] == 0.0) loss.type = RobustLossType::kNone;
+    else loss.scale_px = scales[stage];
+    problem = std::make_unique<ceres::Problem>(problem_options);
+    problem->AddParameterBlock(intr.data(), CameraIntrinsics::kNumParams);
+    if (!fixed.empty())
+      problem->SetManifold(intr.data(),
+                           new ceres::SubsetManifold(CameraIntrinsics::kNumParams, fixed));
+    for (size_t v = 0; v < views.size(); ++v) {
+      problem->AddParameterBlock(poses[v].data(), 6);
+      for (size_t k = 0; k < views[v].ids.size(); ++k)
+        problem->AddResidualBlock(
+            ReprojectionError::Create(views[v].uv[k], target.point(views[v].ids[k])),
+            makeLossFunction(loss), intr.data(), poses[v].data());
+    }
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = ceres::DENSE_SCHUR;
+    solver.max_num_iterations = options.max_iterations;
+    solver.function_tolerance = 1e-12;
+    solver.gradient_tolerance = 1e-12;
+    solver.parameter_tolerance = 1e-12;
+    solver.num_threads = 1;  // deterministic
+    solver.logging_type = ceres::SILENT;
+    ceres::Solve(solver, problem.get(), &summary);
+    if (!summary.IsSolutionUsable()) {
+      result.error = "the bundle adjustment failed: " + summary.message;
+      return result;
+    }
+    total_iterations += int(summary.iterations.size()) - 1;
+    if (stage == 0 && options.loss.type != RobustLossType::kNone) {
+      const double rms = std::sqrt(2.0 * summary.final_cost / problem->NumResidualBlocks());
+      for (double s = 2.0 * rms; s > options.loss.scale_px; s *= 0.5) scales.push_back(s);
+      scales.push_back(options.loss.scale_px);
+    }
+  }
+  result.iterations = total_iterations;
+  if (summary.termination_type == ceres::NO_CONVERGENCE)
+    result.warnings.push_back("the bundle adjustment stopped after " +
+                              std::to_string(options.max_iterations) +
+                              " iterations without converging (raise max_iterations)");
+
+  result.camera = CameraIntrinsics::fromParams(intr.data(), image_width, image_height);
+  result.cam_from_target.resize(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    const Eigen::Vector3d aa(poses[v][0], poses[v][1], poses[v][2]);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    if (aa.norm() > 0) T.linear() = Eigen::AngleAxisd(aa.norm(), aa.normalized()).matrix();
+    T.translation() = Eigen::Vector3d(poses[v][3], poses[v][4], poses[v][5]);
+    result.cam_from_target[v] = T;
+  }
+
+  // --- Residuals, RMS, robust weights --------------------------------------
+  // RMS as OpenCV's calibrateCamera reports it: sqrt(sum |r|^2 / number of points).
+  double sum_sq = 0;
+  size_t n_points = 0;
+  result.view_rms_px.resize(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    double view_sq = 0;
+    for (size_t k = 0; k < views[v].ids.size(); ++k) {
+      const int id = views[v].ids[k];
+      const double r = residualOf(intr.data(), poses[v], target.point(id), views[v].uv[k]).norm();
+      const double w = robustWeight(options.loss, r);
+      view_sq += r * r;
+      if (w < 0.5) result.downweighted.push_back({int(v), id, r, w});
+    }
+    sum_sq += view_sq;
+    n_points += views[v].ids.size();
+    result.view_rms_px[v] = std::sqrt(view_sq / views[v].ids.size());
+  }
+  result.rms_px = std::sqrt(sum_sq / n_points);
+
+  // --- Covariance ------------------------------------------------------------
+  // M-estimator covariance (Huber 1981, sec. 7.6), in the Gauss-Newton form of
+  // Li 2014 eq. 4.16 averaged over residual directions (r r^T -> s/2 I):
+  //   A   = sum_i a_i J_i^T J_i,  a_i = max(0, rho'(s_i) + rho''(s_i) s_i)
+  //   Cov = kappa A^-1,  kappa = [sum_i rho'_i^2 s_i / (m - n)] / [sum_i a_i / N]
+  // over the free parameters (fixed intrinsics drop out of the tangent space),
+  // with N observations, m = 2N residuals, n free parameters. For least squares
+  // (rho' = 1, rho'' = 0) this is the textbook sigma^2 (J^T J)^-1 with
+  // sigma^2 = sum |r|^2 / (m - n); outliers that a re-descending loss ignores
+  // (rho' ~ 0) drop out of both A and kappa.
+  const int n_intr_free = CameraIntrinsics::kNumParams - int(fixed.size());
+  std::vector<int> free_index;  // tangent column -> intrinsic index
+  for (int i = 0; i < CameraIntrinsics::kNumParams; ++i)
+    if (std::find(fixed.begin(), fixed.end(), i) == fixed.end()) free_index.push_back(i);
+  const int n_free = n_intr_free + 6 * int(views.size());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n_free, n_free);
+  double sum_a = 0, sum_psi2 = 0;
+  {
+    const std::unique_ptr<ceres::LossFunction> loss(makeLossFunction(options.loss));
+    ceres::Problem::EvaluateOptions eval;
+    eval.apply_loss_function = false;
+    eval.parameter_blocks.push_back(intr.data());
+    for (auto& p : poses) eval.parameter_blocks.push_back(p.data());
+    std::vector<double> residuals;
+    ceres::CRSMatrix J;
+    problem->Evaluate(eval, nullptr, &residuals, nullptr, &J);
+    // Rows 2i, 2i+1 belong to observation i, in the order they were added.
+    for (int obs = 0; 2 * obs + 1 < J.num_rows; ++obs) {
+      const double sq = residuals[2 * obs] * residuals[2 * obs] +
+                        residuals[2 * obs + 1] * residuals[2 * obs + 1];
+      double rho[3] = {sq, 1.0, 0.0};
+      if (loss) loss->Evaluate(sq, rho);
+      const double a = std::max(0.0, rho[1] + rho[2] * sq);
+      sum_a += a;
+      sum_psi2 += rho[1] * rho[1] * sq;
+      for (int row = 2 * obs; row <= 2 * obs + 1; ++row)
+        for (int i = J.rows[row]; i < J.rows[row + 1]; ++i)
+          for (int j = J.rows[row]; j < J.rows[row + 1]; ++j)
+            H(J.cols[i], J.cols[j]) += a * J.values[i] * J.values[j];
+    }
+  }
+  const double m_minus_n = 2.0 * double(n_points) - n_free;
+  const double sigma2 = (m_minus_n > 0 && sum_a > 0)
+                            ? (sum_psi2 / m_minus_n) / (sum_a / double(n_points))
+                            : 0.0;
+
+  // Jacobi scaling makes the conditioning independent of units (px vs mm vs rad).
+  const Eigen::VectorXd d = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd Hs = d.asDiagonal() * H * d.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Hs);
+  const Eigen::VectorXd& lambda = eig.eigenvalues();  // ascending
+  const double lambda_max = lambda(n_free - 1);
+  const double kRankTol = 1e-10, kIllConditioned = 1e-7;
+  Eigen::VectorXd inv_lambda = Eigen::VectorXd::Zero(n_free);
+  std::vector<bool> undetermined(n_free, false);
+  int null_dims = 0;
+  for (int i = 0; i < n_free; ++i) {
+    if (lambda(i) > kRankTol * lambda_max) {
+      inv_lambda(i) = 1.0 / lambda(i);
+    } else {
+      ++null_dims;
+      for (int j = 0; j < n_free; ++j)
+        if (std::abs(eig.eigenvectors()(j, i)) > 0.05) undetermined[j] = true;
+    }
+  }
+  const Eigen::MatrixXd cov = sigma2 * d.asDiagonal() * eig.eigenvectors() *
+                              inv_lambda.asDiagonal() * eig.eigenvectors().transpose() *
+                              d.asDiagonal();
+  for (int t = 0; t < n_intr_free; ++t) {
+    const int i = free_index[t];
+    result.stddev[i] = undetermined[t] ? std::numeric_limits<double>::infinity()
+                                       : std::sqrt(std::max(0.0, cov(t, t)));
+  }
+
+  // --- Warnings in words -------------------------------------------------------
+  auto involved = [&](int eigen_col) {
+    std::string names;
+    for (int t = 0; t < n_intr_free; ++t)
+      if (std::abs(eig.eigenvectors()(t, eigen_col)) > 0.05)
+        names += (names.empty() ? "" : ", ") + std::string(kParamNames[free_index[t]]);
+    return names.empty() ? std::string("the view poses") : names;
+  };
+  if (null_dims > 0) {
+    result.warnings.push_back(
+        "the views do not determine " + involved(0) + " (the Jacobian is rank-deficient by " +
+        std::to_string(null_dims) +
+        "): tilt the target in different directions between views; their stddev is reported "
+        "as infinite");
+  } else if (lambda(0) < kIllConditioned * lambda_max) {
+    result.warnings.push_back("the views barely determine " + involved(0) +
+                              " (ill-conditioned Jacobian, reciprocal condition " +
+                              fmt("%.1e", lambda(0) / lambda_max) +
+                              "): tilt the target more and in different directions");
+  }
+  // Parallel target planes (Zhang 2000, sec. 3.3: a degenerate configuration).
+  double max_normal_angle_deg = 0;
+  for (size_t a = 0; a < views.size(); ++a)
+    for (size_t b = a + 1; b < views.size(); ++b) {
+      const Eigen::Vector3d na = result.cam_from_target[a].linear().col(2);
+      const Eigen::Vector3d nb = result.cam_from_target[b].linear().col(2);
+      max_normal_angle_deg = std::max(
+          max_normal_angle_deg, std::acos(std::clamp(na.dot(nb), -1.0, 1.0)) * 180.0 / M_PI);
+    }
+  if (max_normal_angle_deg < 5.0)
+    result.warnings.push_back(
+        "the target plane has nearly the same orientation in every view (largest tilt "
+        "between two views " +
+        fmt("%.1f", max_normal_angle_deg) +
+        " deg); focal length and distance cannot be told apart: tilt the target by 20-45 deg "
+        "in different directions");
+  if (views.size() < 5)
+    result.warnings.push_back("only " + std::to_string(views.size()) +
+                              " views; 10 or more with varied tilts give a reliable "
+                              "calibration");
+  for (int i = 0; i < 2; ++i) {
+    const double f = i == 0 ? result.camera.fx : result.camera.fy;
+    if (std::isfinite(result.stddev[i]) && result.stddev[i] > 0.01 * std::abs(f))
+      result.warnings.push_back(std::string(kParamNames[i]) + " is poorly determined: +/- " +
+                                fmt("%.1f", result.stddev[i]) + " px (" +
+                                fmt("%.1f", 100 * result.stddev[i] / std::abs(f)) +
+                                " %, 1 sigma)");
+  }
+  if (result.downweighted.size() > n_points / 10)
+    result.warnings.push_back(
+        std::to_string(result.downweighted.size()) + " of " + std::to_string(n_points) +
+        " points were down-weighted as outliers: check the corner detection or raise the loss "
+        "scale");
+  result.ok = true;
+  return result;
+}
+
+}  // namespace gonio::vision
