@@ -2,6 +2,15 @@
 // anti-aliased images of a printed checkerboard through the full camera model
 // (distortion included), with blur, noise, exposure and occluders, plus the
 // exact projections of every target point. Deterministic for a given seed.
+//
+// Board: inner corner (col, row) at (col, row) * square_mm in the target frame;
+// the (cols+1) x (rows+1) squares span x in [-square, cols*square], y in
+// [-square, rows*square]; the square whose top-left corner is (-square, -square)
+// is black, colours alternate. White paper extends margin_squares beyond that.
+// The printed side faces -z_t: it is seen when the camera centre lies at z_t < 0
+// (OpenCV's usual pose: board in front, z_t pointing away from the camera).
+// Seen from behind, the board is a plain panel of back_grey and no point is visible.
+// Pixel convention: pixel (x, y) covers [x-0.5, x+0.5] x [y-0.5, y+0.5] (OpenCV).
 #pragma once
 
 #include <Eigen/Core>
@@ -27,7 +36,9 @@ struct RenderOptions {
   double exposure = 1.0;           // multiplies the radiance (0.5 dark, 1.5 bright)
   double black_grey = 30;          // print black at exposure 1
   double white_grey = 220;         // print white at exposure 1
-  double background_grey = 110;    // wall behind the board
+  double background_grey = 110;    // wall behind the board (mean)
+  double background_texture_grey = 12;  // amplitude of the wall's smooth blotches; 0 = flat
+  double back_grey = 95;           // the board's back side, seen when it faces away
   double margin_squares = 1.0;     // white paper border around the squares
   int supersample = 4;             // per axis
   std::vector<Occluder> occluders;
