@@ -1,5 +1,7 @@
 #include "gonio/vision/intrinsic_calibration.h"
 
+#include "gonio/vision/calibration_distance.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -183,8 +185,47 @@ TEST(IntrinsicCalibration, ReportedStddevMatchesEmpiricalSpread) {
   for (int i = 0; i < 9; ++i) {
     const double mean = sum[i] / trials;
     const double empirical = std::sqrt((sum_sq[i] - trials * mean * mean) / (trials - 1));
+    std::printf("  %s reported/empirical stddev %.3f\n", kNames[i], reported[i] / empirical);
     EXPECT_NEAR(reported[i] / empirical, 1.0, 0.3)
         << kNames[i] << ": reported " << reported[i] << " empirical " << empirical;
+  }
+}
+
+// The M-estimator covariance (Huber's sandwich in Gauss-Newton form) must
+// also hold for a robust fit of data with gross outliers.
+TEST(IntrinsicCalibration, RobustStddevMatchesEmpiricalSpreadWithOutliers) {
+  const CameraIntrinsics truth = trueCamera();
+  const Target t = board();
+  const auto poses = variedPoses(t, 10);
+  std::mt19937 rng(12);
+  const int trials = 60;
+  for (auto type : {RobustLossType::kCauchy, RobustLossType::kWelsch}) {
+    IntrinsicCalibrationOptions o;
+    o.loss = {type, 1.0};
+    std::array<double, 9> sum{}, sum_sq{}, reported{};
+    for (int k = 0; k < trials; ++k) {
+      const Synthetic s = synthesize(truth, t, poses, 0.3, rng, 0.05);
+      const auto r = calibrateIntrinsics(t, s.views, 640, 480, o);
+      ASSERT_TRUE(r.ok) << r.error;
+      const auto e = r.camera.params();
+      for (int i = 0; i < 9; ++i) {
+        sum[i] += e[i];
+        sum_sq[i] += e[i] * e[i];
+        reported[i] += r.stddev[i] / trials;
+      }
+    }
+    for (int i = 0; i < 9; ++i) {
+      const double mean = sum[i] / trials;
+      const double empirical = std::sqrt((sum_sq[i] - trials * mean * mean) / (trials - 1));
+      std::printf("  %s %s reported/empirical stddev %.3f\n", robustLossName(type), kNames[i],
+                  reported[i] / empirical);
+      EXPECT_NEAR(reported[i] / empirical, 1.0, 0.3)
+          << robustLossName(type) << " " << kNames[i] << ": reported " << reported[i]
+          << " empirical " << empirical;
+      // And no bias beyond what 60 trials resolve (4 standard errors of the mean).
+      EXPECT_NEAR(mean, truth.params()[i], 4 * empirical / std::sqrt(trials))
+          << robustLossName(type) << " " << kNames[i];
+    }
   }
 }
 
@@ -416,4 +457,34 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
   for (size_t v = 0; v < views.size(); ++v)
     EXPECT_NEAR(r.view_rms_px[v], per_view.at<double>(int(v)), 0.05 + 0.1 * per_view.at<double>(int(v)))
         << views[v].name;
+
+  // The two calibrations as camera models: D-bar far below the residual RMS.
+  const CameraIntrinsics ocv = CameraIntrinsics::fromParams(cvp, 640, 480);
+  const auto d = calibrationDistance(r.camera, ocv);
+  ASSERT_TRUE(d.ok) << d.error;
+  std::printf("D-bar(gonio, OpenCV) = %.5f px (mean %.5f)\n", d.max_px, d.mean_px);
+  EXPECT_LT(d.max_px, 0.01);
+
+  // Robust losses on real corners (RMS 0.25 px): at c = 1 px only a few
+  // corners are down-weighted (> 0.83 px for Welsch) and the focal length and
+  // principal point stay within one least-squares sigma. D-bar moves more: it
+  // includes the image corners, where no board point was seen and the
+  // distortion polynomial extrapolates.
+  for (auto type : {RobustLossType::kHuber, RobustLossType::kCauchy, RobustLossType::kWelsch}) {
+    IntrinsicCalibrationOptions o;
+    o.loss = {type, 1.0};
+    const auto rr = calibrateIntrinsics(t, views, 640, 480, o);
+    ASSERT_TRUE(rr.ok) << rr.error;
+    const auto dr = calibrationDistance(rr.camera, r.camera);
+    std::printf("%-6s c=1: rms %.4f px, fx %.3f fy %.3f cx %.3f cy %.3f k1 %.4f, %zu down-weighted, "
+                "D-bar to least squares %.4f px\n",
+                robustLossName(type), rr.rms_px, rr.camera.fx, rr.camera.fy, rr.camera.cx,
+                rr.camera.cy, rr.camera.dist[0], rr.downweighted.size(), dr.max_px);
+    for (const auto& dw : rr.downweighted)
+      std::printf("    %s id %d: %.2f px, weight %.2f\n", views[dw.view].name.c_str(), dw.id,
+                  dw.residual_px, dw.weight);
+    EXPECT_LT(rr.downweighted.size(), size_t(0.03 * 54 * views.size()));
+    for (int i = 0; i < 4; ++i)
+      EXPECT_NEAR(rr.camera.params()[i], r.camera.params()[i], r.stddev[i]) << kNames[i];
+  }
 }
