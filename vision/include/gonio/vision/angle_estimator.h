@@ -61,10 +61,18 @@ class AngleEstimator {
   // Predicted pixel positions of every target point at theta.
   std::vector<Eigen::Vector2d> predict(double theta_rad) const;
 
+  // d(u, v)/d(theta) of target point `id` at theta (the refinement's Jacobian).
+  Eigen::Vector2d jacobian(double theta_rad, int id) const;
+
   const AxisCalibration& calibration() const { return calib_; }
   const AngleEstimatorOptions& options() const { return options_; }
 
  private:
+  // Residual uv - projection of target point `id` under R = R_cw Rz(theta),
+  // and (if J) its derivative d(projection)/d(theta); dR = R_cw Rz'(theta).
+  Eigen::Vector2d residual(const Eigen::Matrix3d& R, const Eigen::Matrix3d& dR, int id,
+                           const Eigen::Vector2d& uv, Eigen::Vector2d* J) const;
+
   AxisCalibration calib_;
   AngleEstimatorOptions options_;
   Eigen::Matrix3d R_cw_;

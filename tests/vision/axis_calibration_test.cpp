@@ -1,0 +1,189 @@
+#include "gonio/vision/axis_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include "synthetic.h"
+
+using namespace gonio::vision;
+using gonio::test::noisyView;
+using gonio::test::Scene;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+std::vector<LabeledView> sequence(const Scene& s, const std::vector<double>& angles_deg,
+                                  double sigma, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::vector<LabeledView> v;
+  for (size_t i = 0; i < angles_deg.size(); ++i)
+    v.push_back(noisyView(s.truth, angles_deg[i] * kDeg, sigma, rng, "f" + std::to_string(i)));
+  return v;
+}
+
+// Largest pixel distance between the two models' projections of the target
+// over the given angles: geometry comparison independent of parametrisation.
+// `sign` = -1 where the estimate's canonical axis direction is opposite the truth's.
+double modelDistancePx(const AxisCalibration& a, const AxisCalibration& b, double from_deg,
+                       double to_deg, double sign = 1) {
+  double worst = 0;
+  for (double th = from_deg; th <= to_deg; th += 5) {
+    const auto Ta = a.axis.camFromTarget(sign * th * kDeg), Tb = b.axis.camFromTarget(th * kDeg);
+    for (const auto& X : a.target.points())
+      worst = std::max(worst, (project(a.camera, Ta * X) - project(b.camera, Tb * X)).norm());
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST(AxisCalibration, SyntheticScenesAreInView) {
+  for (const Scene& s : {gonio::test::dongScene(), gonio::test::inPlaneScene(),
+                         gonio::test::obliqueScene()}) {
+    std::vector<Eigen::Vector2d> uv;
+    EXPECT_TRUE(gonio::test::projectAll(s.truth, 0.0, &uv));
+    EXPECT_TRUE(gonio::test::projectAll(s.truth, 30 * kDeg, &uv));
+  }
+}
+
+TEST(AxisCalibration, NoiseFreeRecoversGeometryExactly) {
+  const Scene s = gonio::test::dongScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const auto views = sequence(s, {0, 12, 27, 41, 55, 68, 80}, 0.0, 1);
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_LT(r.rms_px, 1e-6);
+  EXPECT_LT(modelDistancePx(r.calibration, s.truth, 0, 90), 1e-5);
+  // The angle convention: canonical direction may negate the truth's angles.
+  const double sign = r.theta_rad[1] * 12 > 0 ? 1 : -1;
+  const double expected[] = {0, 12, 27, 41, 55, 68, 80};
+  for (size_t i = 0; i < views.size(); ++i)
+    EXPECT_NEAR(sign * r.theta_rad[i] / kDeg, expected[i], 1e-6);
+}
+
+TEST(AxisCalibration, PositiveAnglesAreCounterClockwiseSeenFromCamera) {
+  const Scene s = gonio::test::inPlaneScene();  // truth Z_w points at the camera
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const auto views = sequence(s, {0, 20, 45, 70}, 0.0, 1);
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_NEAR(r.theta_rad[2] / kDeg, 45, 1e-6);
+  // Axis direction points towards the camera.
+  EXPECT_LT(r.calibration.axis.axisDirectionInCamera().dot(r.calibration.axis.axisPointInCamera()),
+            0);
+}
+
+TEST(AxisCalibration, RecoversFromNoisyPointsWithinReportedUncertainty) {
+  const Scene s = gonio::test::obliqueScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const std::vector<double> angles = {0, -30, -20, -10, 5, 15, 25, 35};
+  const auto views = sequence(s, angles, 0.5, 7);
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_NEAR(r.rms_px, 0.5 * std::sqrt(2.0), 0.08);  // RMS of the 2-D residual norm
+  const double sign = r.theta_rad[1] < 0 ? 1 : -1;
+  for (size_t i = 1; i < angles.size(); ++i) {
+    ASSERT_GT(r.theta_stddev_rad[i], 0);
+    EXPECT_LT(std::abs(sign * r.theta_rad[i] - angles[i] * kDeg), 4.5 * r.theta_stddev_rad[i])
+        << "view " << i;
+  }
+  EXPECT_LT(modelDistancePx(r.calibration, s.truth, -30, 35, sign), 0.5);
+}
+
+TEST(AxisCalibration, EstimatesIntrinsicsFromTheSequenceAlone) {
+  const Scene s = gonio::test::dongScene();
+  const std::vector<double> angles = {0, 9, 18, 27, 36, 45, 54, 63, 72, 81, 88};
+  const auto views = sequence(s, angles, 0.2, 3);
+  AxisCalibrationOptions o;  // no intrinsics: Dong's way
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_NEAR(r.calibration.camera.fx, 800, 6 * r.intrinsics_stddev[0] + 1);
+  EXPECT_NEAR(r.calibration.camera.cx, 322, 6 * r.intrinsics_stddev[2] + 1);
+  // Intrinsics from a single-axis sequence are weakly determined (Dong 2015
+  // does it anyway): the model still reprojects within ~1 px over the range.
+  EXPECT_LT(modelDistancePx(r.calibration, s.truth, 0, 90), 1.0);
+}
+
+TEST(AxisCalibration, ResolvesCornerNumberingFlippedByTheDetector) {
+  const Scene s = gonio::test::inPlaneScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const std::vector<double> angles = {0, 40, 100, 150, -160, -100, -30};
+  auto views = sequence(s, angles, 0.1, 11);
+  // The detector numbers views 3 and 4 from the other end, view 5 mirrored.
+  const auto syms = s.truth.target.symmetries();
+  for (int& id : views[3].ids) id = syms[1].map[id];
+  for (int& id : views[4].ids) id = syms[1].map[id];
+  for (int& id : views[5].ids) id = syms[2].map[id];
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.relabeled.size(), 3u);
+  EXPECT_LT(r.rms_px, 0.2);
+  for (size_t i = 0; i < angles.size(); ++i)
+    EXPECT_NEAR(wrapAngle(r.theta_rad[i] - angles[i] * kDeg) / kDeg, 0, 0.05) << "view " << i;
+}
+
+TEST(AxisCalibration, WarnsWhenTheAngleRangeIsTooSmall) {
+  const Scene s = gonio::test::dongScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const auto views = sequence(s, {0, 2, 4, 6}, 0.3, 5);
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_FALSE(r.warnings.empty());
+  bool found = false;
+  for (const auto& w : r.warnings) found |= w.find("span only") != std::string::npos;
+  EXPECT_TRUE(found);
+}
+
+TEST(AxisCalibration, RobustLossDownWeightsGrossOutliers) {
+  const Scene s = gonio::test::dongScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  auto views = sequence(s, {0, 15, 30, 45, 60, 75}, 0.3, 9);
+  views[2].uv[5] += Eigen::Vector2d(25, -18);
+  views[4].uv[17] += Eigen::Vector2d(-30, 12);
+  AxisCalibrationResult plain = calibrateAxis(s.truth.target, views, 640, 480, o);
+  o.loss = {RobustLossType::kWelsch, 1.5};
+  AxisCalibrationResult robust = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(plain.ok && robust.ok);
+  // Both gross outliers are reported; anything else reported is ordinary noise.
+  int gross = 0;
+  for (const auto& d : robust.downweighted) {
+    if ((d.view == 2 && d.id == 5) || (d.view == 4 && d.id == 17)) {
+      ++gross;
+      EXPECT_GT(d.residual_px, 20);
+      EXPECT_LT(d.weight, 1e-6);
+    } else {
+      EXPECT_LT(d.residual_px, 2.0);
+    }
+  }
+  EXPECT_EQ(gross, 2);
+  EXPECT_LT(modelDistancePx(robust.calibration, s.truth, 0, 75),
+            0.5 * modelDistancePx(plain.calibration, s.truth, 0, 75));
+}
+
+TEST(AxisCalibration, RejectsBadInputWithAReason) {
+  const Scene s = gonio::test::dongScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  auto views = sequence(s, {0, 20}, 0.3, 9);
+  auto r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("at least 3 views"), std::string::npos);
+  views = sequence(s, {0, 20, 40}, 0.3, 9);
+  views[1].ids[3] = 999;
+  r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("outside the target"), std::string::npos);
+  views = sequence(s, {0, 0, 0}, 0.0, 9);
+  r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("do not turn"), std::string::npos);
+  r = calibrateAxis(s.truth.target, sequence(s, {0, 20, 40}, 0.3, 9), 1280, 960, o);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("images"), std::string::npos);
+}

@@ -1,0 +1,383 @@
+#include "gonio/vision/angle_estimator.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace gonio::vision {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr int kBins = 361;  // Dong 2015, Algorithm 1: bin k <-> (k - 181) deg, k = 1..361
+
+// Circular distance between two angles (radians), in [0, pi].
+double angleDistance(double a, double b) { return std::abs(wrapAngle(a - b)); }
+
+struct Candidate {
+  int point;   // image point j
+  int target;  // target point i
+  double score_mm;
+  double theta;
+};
+
+}  // namespace
+
+const char* angleStatusName(AngleStatus s) {
+  switch (s) {
+    case AngleStatus::kOk: return "ok";
+    case AngleStatus::kTooFewPoints: return "too_few_points";
+    case AngleStatus::kAmbiguous: return "ambiguous";
+    case AngleStatus::kResidual: return "residual";
+    case AngleStatus::kUncertain: return "uncertain";
+    case AngleStatus::kIneligible: return "ineligible";
+    case AngleStatus::kNoPoints: return "no_points";
+  }
+  return "unknown";
+}
+
+std::string AngleEstimatorOptions::validate() const {
+  if (!(tau_m_fraction > 0 && tau_m_fraction < 0.5))
+    return "tau_m_fraction must be in (0, 0.5) of the grid pitch";
+  if (!(tau_alpha_deg > 0 && tau_alpha_deg <= 10)) return "tau_alpha_deg must be in (0, 10]";
+  if (min_points < 3) return "min_points must be at least 3";
+  if (!(max_rms_px > 0)) return "max_rms_px must be positive";
+  if (!(max_sigma_deg > 0)) return "max_sigma_deg must be positive";
+  if (eligibility_ratio > 0 && eligibility_ratio < 1)
+    return "eligibility_ratio must be >= 1 (or <= 0 to disable the check)";
+  if (!(ambiguity_ratio > 0 && ambiguity_ratio <= 1)) return "ambiguity_ratio must be in (0, 1]";
+  if (!(outlier_px > 0)) return "outlier_px must be positive";
+  return {};
+}
+
+AngleEstimator::AngleEstimator(const AxisCalibration& calibration,
+                               const AngleEstimatorOptions& options)
+    : calib_(calibration), options_(options) {
+  R_cw_ = calib_.axis.R_cam_from_world();
+  const int n = calib_.target.numPoints();
+  P_w0_.resize(n);
+  radius_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    P_w0_[i] = calib_.axis.targetPointInWorld(calib_.target.point(i));
+    radius_[i] = P_w0_[i].head<2>().norm();
+  }
+}
+
+std::vector<Eigen::Vector2d> AngleEstimator::predict(double theta) const {
+  const Eigen::Matrix3d R = R_cw_ * Rz(theta);
+  std::vector<Eigen::Vector2d> uv(P_w0_.size());
+  for (size_t i = 0; i < P_w0_.size(); ++i)
+    uv[i] = project(calib_.camera, R * P_w0_[i] + calib_.axis.T_cam_from_world);
+  return uv;
+}
+
+namespace {
+Eigen::Matrix3d dRz(double theta) {
+  return Rz(theta) * (Eigen::Matrix3d() << 0, -1, 0, 1, 0, 0, 0, 0, 0).finished();
+}
+}  // namespace
+
+Eigen::Vector2d AngleEstimator::residual(const Eigen::Matrix3d& R, const Eigen::Matrix3d& dR,
+                                         int id, const Eigen::Vector2d& uv,
+                                         Eigen::Vector2d* J) const {
+  const Eigen::Vector3d& P = P_w0_[id];
+  Eigen::Matrix<double, 2, 3> Jp;
+  const Eigen::Vector2d e =
+      uv - project(calib_.camera, R * P + calib_.axis.T_cam_from_world, J ? &Jp : nullptr);
+  if (J) *J = Jp * (dR * P);
+  return e;
+}
+
+Eigen::Vector2d AngleEstimator::jacobian(double theta, int id) const {
+  Eigen::Vector2d J;
+  residual(R_cw_ * Rz(theta), R_cw_ * dRz(theta), id, Eigen::Vector2d::Zero(), &J);
+  return J;
+}
+
+// Gauss-Newton / LM on the single parameter theta (Dong 2015, sec. 4.C.4) over
+// the pairs (uv[k], ids[k]); drops pairs whose residual exceeds outlier_px after
+// convergence and re-solves. Fills theta, sigma, points, rms; `inlier` marks the
+// pairs kept.
+AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
+                                   const std::vector<int>& ids, double theta0) const {
+  AngleResult res;
+  res.match.assign(uv.size(), -1);
+  const int n_targets = static_cast<int>(P_w0_.size());
+  std::vector<char> use(uv.size(), 0);
+  int n_use = 0;
+  for (size_t k = 0; k < uv.size(); ++k)
+    if (ids[k] >= 0 && ids[k] < n_targets && uv[k].allFinite()) use[k] = 1, ++n_use;
+  if (n_use == 0) {
+    res.status = AngleStatus::kNoPoints;
+    return res;
+  }
+  double theta = theta0;
+  double lambda = 1e-3;
+  auto cost_at = [&](double th, double* JtJ, double* Jtr, std::vector<double>* r2) {
+    const Eigen::Matrix3d R = R_cw_ * Rz(th);
+    const Eigen::Matrix3d dR = R_cw_ * dRz(th);
+    double cost = 0, a = 0, b = 0;
+    for (size_t k = 0; k < uv.size(); ++k) {
+      if (!use[k]) continue;
+      Eigen::Vector2d J;
+      const Eigen::Vector2d e = residual(R, dR, ids[k], uv[k], JtJ ? &J : nullptr);
+      cost += e.squaredNorm();
+      if (r2) (*r2)[k] = e.squaredNorm();
+      if (JtJ) {
+        a += J.squaredNorm();
+        b += J.dot(e);
+      }
+    }
+    if (JtJ) *JtJ = a, *Jtr = b;
+    return cost;
+  };
+
+  for (int pass = 0; pass < 3; ++pass) {
+    double JtJ = 0, Jtr = 0;
+    double cost = cost_at(theta, &JtJ, &Jtr, nullptr);
+    for (int it = 0; it < 30; ++it) {
+      if (JtJ <= 0) break;
+      const double step = Jtr / (JtJ * (1 + lambda));
+      const double new_cost = cost_at(theta + step, nullptr, nullptr, nullptr);
+      if (new_cost < cost) {
+        theta += step;
+        lambda = std::max(lambda * 0.1, 1e-9);
+        const double rel = cost - new_cost;
+        cost = cost_at(theta, &JtJ, &Jtr, nullptr);
+        if (std::abs(step) < 1e-12 || rel < 1e-14 * (1 + cost)) break;
+      } else {
+        lambda *= 10;
+        if (lambda > 1e8) break;
+      }
+    }
+    // Drop outliers and re-solve (bounded: 3 passes).
+    std::vector<double> r2(uv.size(), 0);
+    cost_at(theta, nullptr, nullptr, &r2);
+    bool dropped = false;
+    const double lim2 = options_.outlier_px * options_.outlier_px;
+    for (size_t k = 0; k < uv.size(); ++k)
+      if (use[k] && r2[k] > lim2) use[k] = 0, --n_use, dropped = true;
+    if (!dropped || n_use < 2) break;
+  }
+
+  double JtJ = 0, Jtr = 0;
+  std::vector<double> r2(uv.size(), 0);
+  const double cost = cost_at(theta, &JtJ, &Jtr, &r2);
+  res.theta_rad = wrapAngle(theta);
+  res.points = n_use;
+  res.rms_px = n_use > 0 ? std::sqrt(cost / n_use) : 0;  // per point (2-D)
+  // Per-coordinate residual variance with one parameter estimated; floored so a
+  // near-perfect fit of few points does not claim more than the detector gives.
+  const double dof = std::max(1, 2 * n_use - 1);
+  const double s2 = std::max(cost / dof, 0.02 * 0.02);
+  res.sigma_rad = JtJ > 0 ? std::sqrt(s2 / JtJ) : std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < uv.size(); ++k)
+    if (use[k]) res.match[k] = ids[k];
+  res.status = AngleStatus::kOk;
+  return res;
+}
+
+AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) const {
+  AngleResult out;
+  out.match.assign(uv.size(), -1);
+  if (uv.empty()) {
+    out.status = AngleStatus::kNoPoints;
+    return out;
+  }
+  const int n_targets = static_cast<int>(P_w0_.size());
+  const double tau_m = options_.tau_m_fraction * calib_.target.minSpacing();
+  const double tau_a = options_.tau_alpha_deg * kDeg;
+
+  // Camera centre and viewing rays in the world frame.
+  const Eigen::Matrix3d R_wc = R_cw_.transpose();
+  const Eigen::Vector3d C_w = -R_wc * calib_.axis.T_cam_from_world;
+  std::vector<Eigen::Vector3d> ray(uv.size());
+  for (size_t j = 0; j < uv.size(); ++j) {
+    const Eigen::Vector2d xn = unprojectToNormalized(calib_.camera, uv[j]);
+    ray[j] = R_wc * Eigen::Vector3d(xn.x(), xn.y(), 1.0);
+  }
+
+  // 1. Possible matches by the circle score (Dong 2015, eqs. 18-19), with the
+  // angle each implies (eq. 20).
+  std::vector<Candidate> cand;
+  cand.reserve(uv.size() * 8);
+  for (size_t j = 0; j < uv.size(); ++j) {
+    const Eigen::Vector3d& d = ray[j];
+    if (!uv[j].allFinite() || std::abs(d.z()) < 1e-9) continue;
+    double last_z = std::numeric_limits<double>::quiet_NaN();
+    Eigen::Vector2d hit(0, 0);
+    bool hit_ok = false;
+    for (int i = 0; i < n_targets; ++i) {
+      const double z = P_w0_[i].z();
+      if (z != last_z) {  // target points often share z: reuse the intersection
+        last_z = z;
+        const double lambda = (z - C_w.z()) / d.z();
+        hit_ok = lambda > 0;
+        hit = (C_w + lambda * d).head<2>();
+      }
+      if (!hit_ok) continue;
+      const double score = std::abs(hit.norm() - radius_[i]);
+      if (score > tau_m) continue;
+      const double th = wrapAngle(std::atan2(hit.y(), hit.x()) -
+                                  std::atan2(P_w0_[i].y(), P_w0_[i].x()));
+      cand.push_back({static_cast<int>(j), i, score, th});
+    }
+  }
+  if (cand.empty()) {
+    out.status = AngleStatus::kTooFewPoints;
+    return out;
+  }
+
+  // 2. Histogram vote: bin k (0-based) <-> (k - 180) deg; each candidate votes
+  // for every bin within tau_alpha of its angle (circularly: -180 == 180).
+  std::array<int, kBins> H{};
+  const int reach = static_cast<int>(std::ceil(options_.tau_alpha_deg)) + 1;
+  for (const Candidate& c : cand) {
+    const double deg = c.theta / kDeg;
+    const int centre = static_cast<int>(std::lround(deg));
+    for (int b = centre - reach; b <= centre + reach; ++b) {
+      if (std::abs(b - deg) >= options_.tau_alpha_deg) continue;
+      int bb = b;
+      while (bb < -180) bb += 360;
+      while (bb > 180) bb -= 360;
+      ++H[bb + 180];
+      if (bb == 180) ++H[0];        // -180 and 180 are the same direction
+      else if (bb == -180) ++H[360];
+    }
+  }
+  // Peaks: the best bin, then the best ones at least 3 tau_alpha away from it
+  // and from each other (candidates for symmetric or repetitive ambiguities).
+  std::vector<int> peaks;
+  {
+    std::array<int, kBins> h = H;
+    for (int p = 0; p < 3; ++p) {
+      const int k = static_cast<int>(std::max_element(h.begin(), h.end()) - h.begin());
+      if (h[k] <= 0) break;
+      peaks.push_back(k);
+      for (int b = 0; b < kBins; ++b)
+        if (angleDistance((b - 180) * kDeg, (k - 180) * kDeg) < 3 * tau_a + 1.5 * kDeg) h[b] = 0;
+    }
+  }
+
+  // 3. One-to-one matching around each peak, then 4. LM refinement; the peak
+  // whose refinement explains most points wins.
+  struct Hypothesis {
+    AngleResult r;
+    int votes;
+  };
+  std::vector<Hypothesis> hyps;
+  for (int k : peaks) {
+    const double theta_peak = (k - 180) * kDeg;
+    // Best target per image point (Dong's M_j), then keep the best image point
+    // per target so the matching is one-to-one both ways.
+    std::vector<int> best_t(uv.size(), -1);
+    std::vector<double> best_s(uv.size(), std::numeric_limits<double>::infinity());
+    for (const Candidate& c : cand) {
+      if (angleDistance(c.theta, theta_peak) >= tau_a) continue;
+      if (c.score_mm < best_s[c.point]) best_s[c.point] = c.score_mm, best_t[c.point] = c.target;
+    }
+    std::vector<int> owner(n_targets, -1);
+    for (size_t j = 0; j < uv.size(); ++j) {
+      const int t = best_t[j];
+      if (t < 0) continue;
+      if (owner[t] < 0 || best_s[j] < best_s[owner[t]]) owner[t] = static_cast<int>(j);
+    }
+    std::vector<int> ids(uv.size(), -1);
+    for (int t = 0; t < n_targets; ++t)
+      if (owner[t] >= 0) ids[owner[t]] = t;
+    AngleResult r = refine(uv, ids, theta_peak);
+    if (r.status != AngleStatus::kOk) continue;
+    // Re-match by reprojection at the refined angle: each image point to the
+    // nearest predicted corner within a third of the local grid spacing. This
+    // recovers points the circle score rejected and is immune to its
+    // ambiguity where many target points share a radius.
+    const std::vector<Eigen::Vector2d> pred = predict(r.theta_rad);
+    std::vector<int> ids2(uv.size(), -1);
+    std::vector<double> d2best(n_targets, std::numeric_limits<double>::infinity());
+    std::vector<int> own2(n_targets, -1);
+    const int cols = calib_.target.cols;
+    for (size_t j = 0; j < uv.size(); ++j) {
+      int bt = -1;
+      double bd = std::numeric_limits<double>::infinity();
+      for (int t = 0; t < n_targets; ++t) {
+        const double dd = (pred[t] - uv[j]).squaredNorm();
+        if (dd < bd) bd = dd, bt = t;
+      }
+      if (bt < 0) continue;
+      // local spacing at bt from its grid neighbours' predictions
+      const int c = bt % cols;
+      const int nb = (c + 1 < cols) ? bt + 1 : bt - 1;
+      const double spacing = (pred[nb] - pred[bt]).norm();
+      if (bd > (spacing / 3) * (spacing / 3)) continue;
+      if (bd < d2best[bt]) {
+        if (own2[bt] >= 0) ids2[own2[bt]] = -1;
+        d2best[bt] = bd, own2[bt] = static_cast<int>(j), ids2[j] = bt;
+      }
+    }
+    AngleResult r2 = refine(uv, ids2, r.theta_rad);
+    if (r2.status == AngleStatus::kOk && r2.points >= r.points) r = std::move(r2);
+    hyps.push_back({std::move(r), H[k]});
+  }
+  if (hyps.empty()) {
+    out.status = AngleStatus::kTooFewPoints;
+    return out;
+  }
+  std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
+    if (a.r.points != b.r.points) return a.r.points > b.r.points;
+    return a.r.rms_px < b.r.rms_px;
+  });
+  out = std::move(hyps[0].r);
+
+  // Status checks, most fundamental first. The angle stays in theta_rad for
+  // diagnostics, but callers must not use it unless status is kOk.
+  if (out.points < options_.min_points) {
+    out.status = AngleStatus::kTooFewPoints;
+    return out;
+  }
+  if (hyps.size() > 1) {
+    const AngleResult& second = hyps[1].r;
+    if (second.points >= options_.min_points &&
+        second.points >= options_.ambiguity_ratio * out.points &&
+        second.rms_px <= options_.max_rms_px &&
+        angleDistance(second.theta_rad, out.theta_rad) > 2 * tau_a) {
+      out.status = AngleStatus::kAmbiguous;
+      return out;
+    }
+  }
+  // Eligibility (Dong 2015, sec. 5.B.1): ratio of the longest to the shortest
+  // grid edge between matched neighbours.
+  {
+    std::vector<int> where(n_targets, -1);
+    for (size_t j = 0; j < uv.size(); ++j)
+      if (out.match[j] >= 0) where[out.match[j]] = static_cast<int>(j);
+    const int cols = calib_.target.cols;
+    double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
+    for (int t = 0; t < n_targets; ++t) {
+      if (where[t] < 0) continue;
+      const int c = t % cols;
+      for (int nb : {c + 1 < cols ? t + 1 : -1, t + cols < n_targets ? t + cols : -1}) {
+        if (nb < 0 || where[nb] < 0) continue;
+        const double d = (uv[where[t]] - uv[where[nb]]).norm();
+        dmin = std::min(dmin, d);
+        dmax = std::max(dmax, d);
+      }
+    }
+    out.d_ratio = dmax > 0 ? dmax / dmin : 0;
+    if (options_.eligibility_ratio > 0 && out.d_ratio > options_.eligibility_ratio) {
+      out.status = AngleStatus::kIneligible;
+      return out;
+    }
+  }
+  if (out.rms_px > options_.max_rms_px) {
+    out.status = AngleStatus::kResidual;
+    return out;
+  }
+  if (out.sigma_rad > options_.max_sigma_deg * kDeg) {
+    out.status = AngleStatus::kUncertain;
+    return out;
+  }
+  out.status = AngleStatus::kOk;
+  return out;
+}
+
+}  // namespace gonio::vision
