@@ -64,7 +64,8 @@ std::vector<Eigen::Isometry3d> variedPoses(const Target& t, int n = 12) {
   for (int i = 0; i < n; ++i) {
     const double dir = 360.0 * i / n;
     const double tilt = 25 + 15 * ((i * 7) % n) / double(n);
-    const Eigen::Vector3d c(50 * std::cos(2.3 * i), 35 * std::sin(1.7 * i), 450 + 200.0 * ((i * 5) % n) / n);
+    const Eigen::Vector3d c(50 * std::cos(2.3 * i), 35 * std::sin(1.7 * i),
+                            450 + 200.0 * ((i * 5) % n) / n);
     poses.push_back(boardPose(t, c, dir, tilt, 10 * std::sin(i)));
   }
   return poses;
@@ -156,8 +157,8 @@ TEST(IntrinsicCalibration, RecoversCameraWithinReportedSigma) {
   for (size_t v = 0; v < poses.size(); ++v) {
     EXPECT_LT((r.cam_from_target[v].translation() - poses[v].translation()).norm(),
               f_rel * poses[v].translation().norm() + 0.5);
-    EXPECT_LT(Eigen::AngleAxisd(r.cam_from_target[v].linear().transpose() * poses[v].linear()).angle(),
-              tilt_rad + 0.001);
+    const Eigen::Matrix3d dR = r.cam_from_target[v].linear().transpose() * poses[v].linear();
+    EXPECT_LT(Eigen::AngleAxisd(dR).angle(), tilt_rad + 0.001);
   }
   EXPECT_TRUE(r.downweighted.empty());
 }
@@ -249,7 +250,8 @@ TEST(IntrinsicCalibration, RedescendingLossesRejectGrossOutliers) {
   // away, well outside the 4-sigma band the robust fits must meet.
   double ls_worst = 0;
   for (int i = 0; i < 9; ++i)
-    ls_worst = std::max(ls_worst, std::abs(ls.camera.params()[i] - truth.params()[i]) / ref.stddev[i]);
+    ls_worst = std::max(ls_worst,
+                        std::abs(ls.camera.params()[i] - truth.params()[i]) / ref.stddev[i]);
   EXPECT_GT(ls_worst, 6) << "outliers should spoil least squares";
 
   for (auto type : {RobustLossType::kCauchy, RobustLossType::kWelsch}) {
@@ -322,11 +324,36 @@ TEST(IntrinsicCalibration, ParallelViewsWarn) {
     // With fronto-parallel views the focal length runs off (to ~9000 px, the
     // board to 6 m) and the estimated tilts become noise, so the orientation
     // check only catches the tilted-and-spun set.
-    if (poses == &spun) EXPECT_TRUE(hasWarningContaining(r, "same orientation"));
+    if (poses == &spun) {
+      EXPECT_TRUE(hasWarningContaining(r, "same orientation"));
+    }
     std::string all;
     for (const auto& w : r.warnings) all += "\n  " + w;
     std::cout << "warnings:" << all << "\n";
   }
+}
+
+TEST(IntrinsicCalibration, RankDeficientJacobianGivesInfiniteStddev) {
+  // A pinhole seeing the board fronto-parallel in every view cannot tell the
+  // focal length from the distance: (f, t) -> (a f, a t) changes no pixel.
+  CameraIntrinsics truth = trueCamera();
+  truth.dist = {};
+  const Target t = board();
+  std::vector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 6; ++i)
+    poses.push_back(
+        boardPose(t, {40 * std::cos(i), 30 * std::sin(i), 500.0 + 10 * i}, 0, 0, 20.0 * i));
+  std::mt19937 rng(9);
+  const Synthetic s = synthesize(truth, t, poses, 0.0, rng);
+  IntrinsicCalibrationOptions o;
+  o.fix_distortion = true;
+  const auto r = calibrateIntrinsics(t, s.views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  for (const auto& w : r.warnings) std::printf("  warning: %s\n", w.c_str());
+  EXPECT_TRUE(hasWarningContaining(r, "rank-deficient"));
+  EXPECT_TRUE(std::isinf(r.stddev[0]));
+  EXPECT_TRUE(std::isinf(r.stddev[1]));
+  EXPECT_LT(r.rms_px, 1e-6);
 }
 
 TEST(IntrinsicCalibration, FewViewsWarn) {
@@ -454,9 +481,10 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
     EXPECT_NEAR(r.stddev[i] / std_intr.at<double>(i), std::sqrt((N - n) / (2 * N - n)), 0.01)
         << kNames[i];
   }
-  for (size_t v = 0; v < views.size(); ++v)
-    EXPECT_NEAR(r.view_rms_px[v], per_view.at<double>(int(v)), 0.05 + 0.1 * per_view.at<double>(int(v)))
-        << views[v].name;
+  for (size_t v = 0; v < views.size(); ++v) {
+    const double cv_view = per_view.at<double>(int(v));
+    EXPECT_NEAR(r.view_rms_px[v], cv_view, 0.05 + 0.1 * cv_view) << views[v].name;
+  }
 
   // The two calibrations as camera models: D-bar far below the residual RMS.
   const CameraIntrinsics ocv = CameraIntrinsics::fromParams(cvp, 640, 480);
@@ -476,8 +504,8 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
     const auto rr = calibrateIntrinsics(t, views, 640, 480, o);
     ASSERT_TRUE(rr.ok) << rr.error;
     const auto dr = calibrationDistance(rr.camera, r.camera);
-    std::printf("%-6s c=1: rms %.4f px, fx %.3f fy %.3f cx %.3f cy %.3f k1 %.4f, %zu down-weighted, "
-                "D-bar to least squares %.4f px\n",
+    std::printf("%-6s c=1: rms %.4f px, fx %.3f fy %.3f cx %.3f cy %.3f k1 %.4f, "
+                "%zu down-weighted, D-bar to least squares %.4f px\n",
                 robustLossName(type), rr.rms_px, rr.camera.fx, rr.camera.fy, rr.camera.cx,
                 rr.camera.cy, rr.camera.dist[0], rr.downweighted.size(), dr.max_px);
     for (const auto& dw : rr.downweighted)
