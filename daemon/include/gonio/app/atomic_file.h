@@ -1,0 +1,20 @@
+// Writing output files so that no partial file ever exists: the contents go
+// to a temporary file in the same directory, which is fsync'ed and renamed
+// over the target (rename(2) is atomic within one file system), then the
+// directory is fsync'ed so the new name survives a power cut.
+#pragma once
+
+#include <string>
+
+#include "gonio/app/result.h"
+
+namespace gonio::app {
+
+// On failure nothing is left behind (the temporary file is removed) and the
+// message names `path`.
+Status writeFileAtomically(const std::string& path, const std::string& contents);
+
+// Whole file as a string; error names `path` (missing, unreadable, a directory).
+Result<std::string> readWholeFile(const std::string& path);
+
+}  // namespace gonio::app

@@ -1,0 +1,77 @@
+// Calibration files: OpenCV cv::FileStorage YAML. The camera nodes are those
+// OpenCV's calibration sample writes, so other tools read them unchanged:
+//   image_width, image_height          int
+//   camera_matrix                      !!opencv-matrix 3x3 [fx 0 cx; 0 fy cy; 0 0 1]
+//   distortion_coefficients            !!opencv-matrix 1x5 k1 k2 p1 p2 k3 (5x1 also read)
+// Provenance (written always, read when present):
+//   kind                 "intrinsics" | "axis"
+//   calibration_time     ISO 8601 UTC, e.g. "2026-12-13T06:16:26Z"
+//   gonio_version, source (the images folder or points file)
+//   rms_px               overall reprojection RMS, pixels
+//   loss, loss_scale_px  robust loss of the bundle adjustment
+//   frames               sequence of frame names used, in order
+//   per_view_rms_px      sequence, one per frame
+//   intrinsics_stddev    map fx fy cx cy k1 k2 p1 p2 k3 (1-sigma; 0 = held fixed)
+//   intrinsics_source    "images" | "given" | "given, refined" | "sequence"
+//   warnings             sequence of strings
+// Axis files add (all required by readAxisCalibrationFile):
+//   target               map type, cols, rows, square_mm
+//   axis                 map rvec_world_from_target [3], rvec_cam_from_world [3],
+//                        t_mm, T_cam_from_world [3] (mm) = p_out (axis_model.h);
+//                        direction_in_camera [3] and point_in_camera [3] (mm)
+//                        are written for people and checked on reading
+//   frame_angles_deg     sequence, one per frame (reference = 0)
+//   frame_angle_stddev_deg  sequence, one per frame
+// An axis file is self-contained: it is all `gonio measure` needs. Readers
+// check every node (present, type, shape, finite) and name file and node.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "gonio/app/result.h"
+#include "gonio/vision/axis_model.h"
+#include "gonio/vision/robust_loss.h"
+
+namespace gonio::app {
+
+struct CalibrationProvenance {
+  std::string calibration_time;  // ISO 8601 UTC
+  std::string gonio_version;
+  std::string source;
+  double rms_px = 0;
+  vision::RobustLossOptions loss;
+  std::vector<std::string> frames;
+  std::vector<double> per_view_rms_px;  // empty or one per frame
+  std::array<double, vision::CameraIntrinsics::kNumParams> intrinsics_stddev{};
+  std::string intrinsics_source;
+  std::vector<std::string> warnings;
+};
+
+struct CalibrationFile {
+  vision::CameraIntrinsics camera;
+  CalibrationProvenance provenance;
+  bool has_target = false;  // intrinsics files carry the target too when known
+  vision::Target target;
+  bool has_axis = false;
+  vision::AxisModel axis;
+  std::vector<double> frame_angles_deg;        // axis files: one per provenance.frames
+  std::vector<double> frame_angle_stddev_deg;  // axis files: empty or one per frame
+
+  vision::AxisCalibration axisCalibration() const { return {camera, target, axis}; }
+};
+
+// Current UTC time as ISO 8601 ("2026-12-13T06:16:26Z").
+std::string isoTimeNowUtc();
+
+std::string calibrationFileText(const CalibrationFile& file);
+Status writeCalibrationFile(const std::string& path, const CalibrationFile& file);
+
+// Reads the camera (and whatever else is present) from an intrinsics or an
+// axis file, or from a plain OpenCV sample calibration.
+Result<CalibrationFile> readCalibrationFile(const std::string& path);
+// As above, and the axis nodes must be there.
+Result<CalibrationFile> readAxisCalibrationFile(const std::string& path);
+
+}  // namespace gonio::app

@@ -1,0 +1,93 @@
+#include "gonio/app/atomic_file.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+namespace gonio::app {
+namespace fs = std::filesystem;
+
+namespace {
+std::string errnoText() { return std::strerror(errno); }
+}  // namespace
+
+Status writeFileAtomically(const std::string& path, const std::string& contents) {
+  const fs::path target(path);
+  fs::path dir = target.parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    return Error{path + ": cannot write: directory " + dir.string() + " does not exist"};
+  if (fs::is_directory(target, ec)) return Error{path + ": cannot write: is a directory"};
+
+  // Hidden temporary name in the same directory, so rename() stays atomic.
+  std::string leaf = ".";  // appended piecewise: GCC 12 -Wrestrict false positive on a + b + c
+  leaf.append(target.filename().string()).append(".tmp.XXXXXX");
+  std::string tmpl = (dir / leaf).string();
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  const int fd = ::mkstemp(name.data());
+  if (fd < 0) return Error{path + ": cannot write: " + errnoText()};
+  const std::string tmp(name.data());
+  auto fail = [&](const std::string& what) {
+    const std::string msg = path + ": cannot write: " + what;
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return Error{msg};
+  };
+  // mkstemp creates 0600; give the file the usual permissions (umask applies).
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::fchmod(fd, 0666 & ~mask);
+
+  const char* p = contents.data();
+  size_t left = contents.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return fail(errnoText());
+    }
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+  if (::fsync(fd) != 0) return fail(errnoText());
+  if (::close(fd) != 0) {
+    const std::string msg = path + ": cannot write: " + errnoText();
+    ::unlink(tmp.c_str());
+    return Error{msg};
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string msg = path + ": cannot write: " + errnoText();
+    ::unlink(tmp.c_str());
+    return Error{msg};
+  }
+  // Make the rename durable; failure here does not undo a complete file.
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+  return okStatus();
+}
+
+Result<std::string> readWholeFile(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return Error{path + ": no such file"};
+  if (fs::is_directory(path, ec)) return Error{path + ": is a directory, expected a file"};
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Error{path + ": cannot open: " + errnoText()};
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Error{path + ": read error"};
+  return ss.str();
+}
+
+}  // namespace gonio::app
