@@ -128,11 +128,14 @@ bool hasWarningContaining(const IntrinsicCalibrationResult& r, const std::string
 
 }  // namespace
 
-TEST(IntrinsicCalibration, RecoversCameraWithinReportedSigma) {
+// Noise from 0.1 to 1 px, one calibration each.
+class IntrinsicRecovery : public ::testing::TestWithParam<double> {};
+
+TEST_P(IntrinsicRecovery, RecoversCameraWithinReportedSigma) {
   const CameraIntrinsics truth = trueCamera();
   const Target t = board();
   std::mt19937 rng(1);
-  const double sigma = 0.5;
+  const double sigma = GetParam();
   const Synthetic s = synthesize(truth, t, variedPoses(t), sigma, rng);
   expectAllInImage(s, truth);
   const auto r = calibrateIntrinsics(t, s.views, 640, 480);
@@ -162,6 +165,8 @@ TEST(IntrinsicCalibration, RecoversCameraWithinReportedSigma) {
   }
   EXPECT_TRUE(r.downweighted.empty());
 }
+
+INSTANTIATE_TEST_SUITE_P(NoiseLevels, IntrinsicRecovery, ::testing::Values(0.1, 0.5, 1.0));
 
 TEST(IntrinsicCalibration, ReportedStddevMatchesEmpiricalSpread) {
   const CameraIntrinsics truth = trueCamera();
