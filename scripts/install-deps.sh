@@ -1,0 +1,41 @@
+#!/bin/sh
+# Installs the Debian 12 packages gonio needs to build and test. Idempotent:
+# when everything is present it only checks (well under a second) and exits.
+set -eu
+
+PACKAGES="cmake ninja-build g++ pkg-config libopencv-dev libceres-dev libeigen3-dev \
+libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev"
+
+missing=""
+for p in $PACKAGES; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing="$missing $p"
+  fi
+done
+
+if [ -z "$missing" ]; then
+  echo "install-deps: all build dependencies are installed"
+  exit 0
+fi
+
+echo "install-deps: installing:$missing"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then
+    SUDO="sudo"
+  else
+    echo "install-deps: run as root (or install sudo) to install:$missing" >&2
+    exit 1
+  fi
+fi
+export DEBIAN_FRONTEND=noninteractive
+# Update the package lists only when they are missing or when a first try fails.
+if [ -z "$(ls -A /var/lib/apt/lists 2>/dev/null | grep -v -e '^lock$' -e '^partial$' || true)" ]; then
+  $SUDO apt-get update
+fi
+# shellcheck disable=SC2086
+if ! $SUDO apt-get install -y --no-install-recommends $missing; then
+  $SUDO apt-get update
+  # shellcheck disable=SC2086
+  $SUDO apt-get install -y --no-install-recommends $missing
+fi
