@@ -409,6 +409,21 @@ TEST(IntrinsicCalibration, BadInputIsAnError) {
   v = good.views;
   v[3].uv.pop_back();
   expectError(v, "image points");
+  // A view whose points lie on one line of the board gives no pose: an error
+  // that names the view, or (if PnP returns something) a rank warning.
+  v = good.views;
+  v[1].ids.resize(9);
+  v[1].uv.resize(9);
+  {
+    const auto r = calibrateIntrinsics(t, v, 640, 480);
+    if (r.ok) {
+      EXPECT_TRUE(hasWarningContaining(r, "determine"));
+    } else {
+      EXPECT_NE(r.error.find("view 1"), std::string::npos) << r.error;
+    }
+    std::printf("collinear view: ok=%d error='%s' warnings=%zu\n", r.ok, r.error.c_str(),
+                r.warnings.size());
+  }
   IntrinsicCalibrationOptions o;
   o.loss = {RobustLossType::kWelsch, -1};
   expectError(good.views, "scale", o);

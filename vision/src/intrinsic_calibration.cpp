@@ -121,7 +121,7 @@ bool sane(const CameraIntrinsics& c, int w, int h) {
 // with a ~53 deg field of view is used instead and `*generic` is set.
 bool closedFormStart(const Target& target, const std::vector<LabeledView>& views, int w, int h,
                      CameraIntrinsics* cam, std::vector<std::array<double, 6>>* poses,
-                     bool* generic) {
+                     bool* generic, size_t* failed_view) {
   std::vector<std::vector<cv::Point3f>> obj(views.size());
   std::vector<std::vector<cv::Point2f>> img(views.size());
   for (size_t v = 0; v < views.size(); ++v)
@@ -151,6 +151,7 @@ bool closedFormStart(const Target& target, const std::vector<LabeledView>& views
   const cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
   poses->resize(views.size());
   for (size_t v = 0; v < views.size(); ++v) {
+    *failed_view = v;
     cv::Mat rvec, tvec;
     try {
       if (!cv::solvePnP(obj[v], img[v], K, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_IPPE))
@@ -207,11 +208,12 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
   CameraIntrinsics start;
   std::vector<std::array<double, 6>> poses;
   bool generic_start = false;
+  size_t failed_view = 0;
   if (!closedFormStart(target, views, image_width, image_height, &start, &poses,
-                       &generic_start)) {
-    result.error =
-        "could not find a starting pose for every view (are the point ids consistent with "
-        "the target?)";
+                       &generic_start, &failed_view)) {
+    result.error = "could not find a starting pose for view " + std::to_string(failed_view) +
+                   (views[failed_view].name.empty() ? "" : " (" + views[failed_view].name + ")") +
+                   ": are its points in a line, or its ids inconsistent with the target?";
     return result;
   }
   if (generic_start)
