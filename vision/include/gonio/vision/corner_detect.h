@@ -4,6 +4,13 @@
 //    with part of the board occluded or outside the image; may return
 //    spurious points. No ids: Dong 2015 Algorithm 1 does the matching.
 //  - refineCorners: sub-pixel refinement at predicted positions (tracking).
+// All three share one sub-pixel method: the stationary point of the Gaussian-
+// smoothed image, found by iterated weighted quadratic fits over a window
+// re-centred (bilinear resampling) on the estimate. A checkerboard corner is
+// point-symmetric for any angle between its edges, so smoothing, the pixel
+// footprint and the bilinear resampling error (all even about the corner) leave
+// the fixed point on the true corner; only edge curvature (lens distortion,
+// perspective) over the window biases it.
 #pragma once
 
 #include <Eigen/Core>
@@ -29,6 +36,10 @@ struct CornerDetectorOptions {
   double min_spacing_px = 6;   // smallest expected corner spacing in the image
   double min_contrast = 12;    // grey levels between dark and bright squares
   int max_corners = 2000;      // bound on the output
+  // Additions (defaults measured in bench/corner_accuracy.cpp):
+  double smoothing_sigma_px = 1.2;  // Gaussian pre-smoothing for response and refinement
+  int refine_half_window_px = 3;    // saddle fit window (2h+1)^2; kept below spacing / 2
+  std::string validate() const;     // empty when valid, otherwise what is wrong
 };
 
 struct Corner {
@@ -40,8 +51,14 @@ std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptio
 
 // Refines each predicted position within +-radius_px; `ok[k]` false where no
 // corner was found there. Output has the same size as `predicted_uv`.
+// `ok` may be null. Uses CornerDetectorOptions{} for contrast and smoothing.
 std::vector<Eigen::Vector2d> refineCorners(const cv::Mat& gray,
                                            const std::vector<Eigen::Vector2d>& predicted_uv,
                                            double radius_px, std::vector<bool>* ok);
+// The same with explicit options.
+std::vector<Eigen::Vector2d> refineCorners(const cv::Mat& gray,
+                                           const std::vector<Eigen::Vector2d>& predicted_uv,
+                                           double radius_px, std::vector<bool>* ok,
+                                           const CornerDetectorOptions& options);
 
 }  // namespace gonio::vision

@@ -1,0 +1,260 @@
+// Corner accuracy and speed on rendered images: gonio's detectors against OpenCV's
+// findChessboardCornersSB and findChessboardCorners + cornerSubPix, on the same
+// images, against the renderer's exact projections. Prints markdown tables.
+//
+//   corner_accuracy [frames_per_scenario]     (default 12)
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "gonio/vision/corner_detect.h"
+#include "gonio/vision/render.h"
+
+using namespace gonio::vision;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct Scenario {
+  std::string name;
+  bool distorted = false;
+  double spacing_px = 30;      // square size in the image near the board centre
+  double tilt_deg = 0;         // out-of-plane tilt (random axis in the board plane)
+  double blur = 1.0, noise = 2.0;
+  double occluded = 0;         // fraction of the board hidden
+  double shift_out = 0;        // fraction of the board pushed out of the image
+};
+
+CameraIntrinsics camera(bool distorted, int w = 640, int h = 480) {
+  CameraIntrinsics c;
+  c.width = w;
+  c.height = h;
+  c.fx = c.fy = 800.0 * w / 640;
+  c.cx = (w - 1) / 2.0 + 1.3;
+  c.cy = (h - 1) / 2.0 - 0.8;
+  if (distorted) c.dist = {-0.28, 0.10, 0.0012, -0.0008, -0.02};
+  return c;
+}
+
+struct Frame {
+  RenderedFrame r;
+  Target target;
+  double spacing_px;
+};
+
+Frame makeFrame(const Scenario& s, const CameraIntrinsics& cam, int i) {
+  std::mt19937_64 rng(1000 + i * 7919 + std::hash<std::string>{}(s.name) % 1000);
+  std::uniform_real_distribution<double> U(-1, 1);
+  Frame f;
+  f.target = Target{Target::Type::kCheckerboard, 9, 6, 20.0};
+  f.spacing_px = s.spacing_px;
+  const double Z = cam.fx * f.target.square_mm / s.spacing_px;
+  const double ax = M_PI * U(rng);
+  const Eigen::Vector3d tilt_axis(std::cos(ax), std::sin(ax), 0);
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(s.tilt_deg * M_PI / 180 * (0.85 + 0.15 * U(rng)), tilt_axis) *
+       Eigen::AngleAxisd(0.3 * U(rng), Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  const Eigen::Vector3d centre(4 * 20.0, 2.5 * 20.0, 0);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R;
+  const double half_w = 4.5 * s.spacing_px / cam.fx * Z;  // board half width, mm at Z
+  Eigen::Vector3d at(0.15 * Z * U(rng) * 320 / cam.fx, 0.1 * Z * U(rng) * 240 / cam.fx, Z);
+  if (s.shift_out > 0) at.x() = Z * (cam.width / 2.0) / cam.fx + half_w * (1 - 2 * s.shift_out);
+  T.translation() = at - R * centre;
+  RenderOptions o;
+  o.blur_sigma_px = s.blur;
+  o.noise_sigma_grey = s.noise;
+  o.seed = 77 + i;
+  if (s.occluded > 0) {
+    std::vector<Eigen::Vector2d> uv;
+    for (int id = 0; id < f.target.numPoints(); ++id)
+      uv.push_back(project(cam, T * f.target.point(id)));
+    o.occluders.push_back(randomOccluder(uv, s.occluded, 99 + i));
+  }
+  f.r = renderTarget(cam, f.target, T, o);
+  return f;
+}
+
+struct Stats {
+  long visible = 0, matched = 0, spurious = 0, frames = 0, failed_frames = 0;
+  double ss = 0, max_err = 0, ms = 0;
+  std::vector<double> errs;
+  void add(const Frame& f, const std::vector<Eigen::Vector2d>& det, double t_ms) {
+    ++frames;
+    ms += t_ms;
+    if (det.empty()) ++failed_frames;
+    const double tol = 1.0;  // a detection within 1 px of a truth point is a match
+    std::vector<bool> used(det.size(), false);
+    for (size_t id = 0; id < f.r.truth_uv.size(); ++id) {
+      if (!f.r.visible[id]) continue;
+      ++visible;
+      int best = -1;
+      double bd = tol;
+      for (size_t k = 0; k < det.size(); ++k) {
+        const double d = (det[k] - f.r.truth_uv[id]).norm();
+        if (d < bd) { bd = d; best = static_cast<int>(k); }
+      }
+      if (best < 0) continue;
+      used[best] = true;
+      ++matched;
+      ss += bd * bd;
+      errs.push_back(bd);
+      max_err = std::max(max_err, bd);
+    }
+    for (size_t k = 0; k < det.size(); ++k) {
+      if (used[k]) continue;
+      bool near_any = false;  // near an invisible truth point (2-px image margin): not spurious
+      for (const auto& t : f.r.truth_uv) near_any |= (det[k] - t).norm() < 2.0;
+      spurious += !near_any;
+    }
+  }
+  std::string row(const std::string& scen, const std::string& det) const {
+    char buf[512];
+    std::vector<double> e = errs;
+    std::sort(e.begin(), e.end());
+    const double p95 = e.empty() ? 0 : e[std::min(e.size() - 1, size_t(0.95 * e.size()))];
+    const long within015 = std::count_if(e.begin(), e.end(), [](double x) { return x <= 0.15; });
+    std::snprintf(buf, sizeof buf, "| %s | %s | %.1f %% | %.1f %% | %.4f | %.3f | %.3f | %.2f | %.1f |",
+                  scen.c_str(), det.c_str(), visible ? 100.0 * matched / visible : 0.0,
+                  visible ? 100.0 * within015 / visible : 0.0,
+                  matched ? std::sqrt(ss / matched) : 0.0, p95, max_err,
+                  frames ? double(spurious) / frames : 0.0, frames ? ms / frames : 0.0);
+    return buf;
+  }
+};
+
+std::vector<Eigen::Vector2d> toEigen(const std::vector<cv::Point2f>& p) {
+  std::vector<Eigen::Vector2d> o;
+  for (const auto& q : p) o.emplace_back(q.x, q.y);
+  return o;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int n = argc > 1 ? std::max(1, std::atoi(argv[1])) : 12;
+  cv::setNumThreads(1);  // one core: the measure thread's budget
+
+  const std::vector<Scenario> scenarios = {
+      {"fronto 30 px, blur 0.7, noise 1", false, 30, 10, 0.7, 1.0},
+      {"distorted, tilt 35, blur 1.0, noise 2", true, 28, 35, 1.0, 2.0},
+      {"distorted, oblique 60, blur 1.0, noise 2", true, 30, 60, 1.0, 2.0},
+      {"distorted, 12 px squares, blur 0.8, noise 2", true, 12, 25, 0.8, 2.0},
+      {"distorted, tilt 40, blur 1.3, noise 3", true, 28, 40, 1.3, 3.0},
+      {"distorted, blur 0.5, noise 1", true, 30, 20, 0.5, 1.0},
+      {"40 % occluded, blur 1.0, noise 2", true, 28, 25, 1.0, 2.0, 0.4},
+      {"half outside the image, blur 1.0, noise 2", true, 28, 25, 1.0, 2.0, 0, 0.45},
+  };
+
+  std::printf("Rendered 640x480 frames, 9x6 inner corners, %d frames per scenario; lens k1 = -0.28 "
+              "where distorted.\n\n",
+              n);
+  std::printf("| scenario | detector | found (<1 px) | within 0.15 px | RMS px | p95 px | max px | "
+              "spurious / frame | ms / frame |\n|---|---|---|---|---|---|---|---|---|\n");
+  for (const Scenario& s : scenarios) {
+    const CameraIntrinsics cam = camera(s.distorted);
+    Stats ours, labeled, sb, sb_acc, classic;
+    for (int i = 0; i < n; ++i) {
+      const Frame f = makeFrame(s, cam, i);
+      CornerDetectorOptions o;
+      o.min_spacing_px = std::min(10.0, 0.6 * s.spacing_px);
+      auto t0 = Clock::now();
+      const std::vector<Corner> c = detectCorners(f.r.image, o);
+      double t = msSince(t0);
+      std::vector<Eigen::Vector2d> uv;
+      for (const auto& k : c) uv.push_back(k.uv);
+      ours.add(f, uv, t);
+
+      const bool full = s.occluded == 0 && s.shift_out == 0;
+      if (!full) continue;  // the full-board detectors need the whole board
+      t0 = Clock::now();
+      const auto lb = detectBoardLabeled(f.r.image, f.target);
+      t = msSince(t0);
+      labeled.add(f, lb ? lb->uv : std::vector<Eigen::Vector2d>{}, t);
+
+      const cv::Size pat(f.target.cols, f.target.rows);
+      std::vector<cv::Point2f> p;
+      t0 = Clock::now();
+      bool ok = cv::findChessboardCornersSB(f.r.image, pat, p, cv::CALIB_CB_NORMALIZE_IMAGE);
+      t = msSince(t0);
+      sb.add(f, ok ? toEigen(p) : std::vector<Eigen::Vector2d>{}, t);
+
+      t0 = Clock::now();
+      ok = cv::findChessboardCornersSB(f.r.image, pat, p,
+                                       cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY);
+      t = msSince(t0);
+      sb_acc.add(f, ok ? toEigen(p) : std::vector<Eigen::Vector2d>{}, t);
+
+      t0 = Clock::now();
+      ok = cv::findChessboardCorners(f.r.image, pat, p,
+                                     cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
+                                         cv::CALIB_CB_FAST_CHECK);
+      if (ok) {
+        const int win = std::clamp(static_cast<int>(0.4 * s.spacing_px), 2, 5);
+        cv::cornerSubPix(f.r.image, p, cv::Size(win, win), cv::Size(-1, -1),
+                         cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 1e-3));
+      }
+      t = msSince(t0);
+      classic.add(f, ok ? toEigen(p) : std::vector<Eigen::Vector2d>{}, t);
+    }
+    std::printf("%s\n", ours.row(s.name, "gonio detectCorners").c_str());
+    if (labeled.frames) {
+      std::printf("%s\n", labeled.row(s.name, "gonio detectBoardLabeled").c_str());
+      std::printf("%s\n", sb.row(s.name, "OpenCV SB").c_str());
+      std::printf("%s\n", sb_acc.row(s.name, "OpenCV SB + ACCURACY").c_str());
+      std::printf("%s\n", classic.row(s.name, "OpenCV classic + cornerSubPix").c_str());
+    }
+    std::fflush(stdout);
+  }
+
+  // Speed, one thread, median of repeated runs on one rendered frame per size.
+  std::printf("\n| operation | image | median ms |\n|---|---|---|\n");
+  for (int scale : {1, 2}) {
+    const CameraIntrinsics cam = camera(true, 640 * scale, 480 * scale);
+    Scenario s{"speed", true, 28.0 * scale, 30, 1.0, 2.0};
+    std::vector<double> tr, td, tf;
+    Frame f;
+    for (int i = 0; i < 5; ++i) {
+      auto t0 = Clock::now();
+      f = makeFrame(s, cam, i);
+      tr.push_back(msSince(t0));
+    }
+    for (int i = 0; i < 30; ++i) {
+      auto t0 = Clock::now();
+      const auto c = detectCorners(f.r.image);
+      td.push_back(msSince(t0));
+    }
+    std::vector<Eigen::Vector2d> pred;
+    for (const auto& p : f.r.truth_uv) pred.push_back(p + Eigen::Vector2d(0.7, -0.5));
+    for (int i = 0; i < 30; ++i) {
+      auto t0 = Clock::now();
+      std::vector<bool> ok;
+      refineCorners(f.r.image, pred, 3.0, &ok);
+      tf.push_back(msSince(t0));
+    }
+    const std::string size = std::to_string(cam.width) + "x" + std::to_string(cam.height);
+    std::printf("| renderTarget (supersample 4, distorted) | %s | %.1f |\n", size.c_str(), median(tr));
+    std::printf("| detectCorners | %s | %.2f |\n", size.c_str(), median(td));
+    std::printf("| refineCorners (54 points, radius 3 px) | %s | %.2f |\n", size.c_str(), median(tf));
+  }
+  return 0;
+}
