@@ -1,6 +1,9 @@
 #include "gonio/vision/angle_estimator.h"
 
+#include <ceres/jet.h>
+
 #include <algorithm>
+#include <opencv2/imgproc.hpp>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -32,6 +35,7 @@ const char* angleStatusName(AngleStatus s) {
     case AngleStatus::kUncertain: return "uncertain";
     case AngleStatus::kIneligible: return "ineligible";
     case AngleStatus::kNoPoints: return "no_points";
+    case AngleStatus::kInconsistent: return "inconsistent";
   }
   return "unknown";
 }
@@ -47,6 +51,8 @@ std::string AngleEstimatorOptions::validate() const {
     return "eligibility_ratio must be >= 1 (or <= 0 to disable the check)";
   if (!(ambiguity_ratio > 0 && ambiguity_ratio <= 1)) return "ambiguity_ratio must be in (0, 1]";
   if (!(outlier_px > 0)) return "outlier_px must be positive";
+  if (!(min_inside_fraction >= 0 && min_inside_fraction <= 1))
+    return "min_inside_fraction must be in [0, 1]";
   return {};
 }
 
@@ -61,6 +67,45 @@ AngleEstimator::AngleEstimator(const AxisCalibration& calibration,
     P_w0_[i] = calib_.axis.targetPointInWorld(calib_.target.point(i));
     radius_[i] = P_w0_[i].head<2>().norm();
   }
+  // sigma_cal(theta) = sqrt(g C g^T), g = (J_theta^T J_p) / (J_theta^T J_theta):
+  // first-order propagation of the calibration covariance C through the
+  // refinement, over all target points (occlusion changes it little).
+  if (!calib_.covariance.isZero(0)) {
+    using Jet = ceres::Jet<double, 20>;
+    const auto ip = calib_.camera.params();
+    const auto pp = calib_.axis.params();
+    Jet intr[9], pout[10];
+    for (int i = 0; i < 9; ++i) intr[i] = Jet(ip[i], i);
+    for (int i = 0; i < 10; ++i) pout[i] = Jet(pp[i], 9 + i);
+    constexpr int kGrid = 180;  // 2 deg steps
+    sigma_cal_grid_.resize(kGrid + 1);
+    for (int g = 0; g <= kGrid; ++g) {
+      const Jet th(-M_PI + 2 * M_PI * g / kGrid, 19);
+      double a = 0;
+      Eigen::Matrix<double, 1, 19> b = Eigen::Matrix<double, 1, 19>::Zero();
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d X = calib_.target.point(i);
+        const Jet Xt[3] = {Jet(X.x()), Jet(X.y()), Jet(0.0)};
+        Jet uv[2];
+        projectAxisPoint(intr, pout, th, Xt, uv);
+        for (int r = 0; r < 2; ++r) {
+          a += uv[r].v[19] * uv[r].v[19];
+          b += uv[r].v[19] * uv[r].v.head<19>().transpose();
+        }
+      }
+      const Eigen::Matrix<double, 1, 19> gv = b / a;
+      sigma_cal_grid_[g] = std::sqrt(std::max(0.0, (gv * calib_.covariance * gv.transpose())(0, 0)));
+    }
+  }
+}
+
+double AngleEstimator::sigmaCal(double theta) const {
+  if (sigma_cal_grid_.empty()) return 0;
+  const int kGrid = static_cast<int>(sigma_cal_grid_.size()) - 1;
+  const double x = (wrapAngle(theta) + M_PI) / (2 * M_PI) * kGrid;
+  const int i = std::clamp(static_cast<int>(x), 0, kGrid - 1);
+  const double f = x - i;
+  return sigma_cal_grid_[i] * (1 - f) + sigma_cal_grid_[i + 1] * f;
 }
 
 std::vector<Eigen::Vector2d> AngleEstimator::predict(double theta) const {
@@ -170,7 +215,9 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
   // near-perfect fit of few points does not claim more than the detector gives.
   const double dof = std::max(1, 2 * n_use - 1);
   const double s2 = std::max(cost / dof, 0.02 * 0.02);
-  res.sigma_rad = JtJ > 0 ? std::sqrt(s2 / JtJ) : std::numeric_limits<double>::infinity();
+  res.sigma_meas_rad = JtJ > 0 ? std::sqrt(s2 / JtJ) : std::numeric_limits<double>::infinity();
+  res.sigma_cal_rad = sigmaCal(theta);
+  res.sigma_rad = std::hypot(res.sigma_meas_rad, res.sigma_cal_rad);
   for (size_t k = 0; k < uv.size(); ++k)
     if (use[k]) res.match[k] = ids[k];
   res.status = AngleStatus::kOk;
@@ -185,7 +232,6 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
     return out;
   }
   const int n_targets = static_cast<int>(P_w0_.size());
-  const double tau_m = options_.tau_m_fraction * calib_.target.minSpacing();
   const double tau_a = options_.tau_alpha_deg * kDeg;
 
   // Camera centre and viewing rays in the world frame.
@@ -197,186 +243,214 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
     ray[j] = R_wc * Eigen::Vector3d(xn.x(), xn.y(), 1.0);
   }
 
-  // 1. Possible matches by the circle score (Dong 2015, eqs. 18-19), with the
-  // angle each implies (eq. 20).
-  std::vector<Candidate> cand;
-  cand.reserve(uv.size() * 8);
-  for (size_t j = 0; j < uv.size(); ++j) {
-    const Eigen::Vector3d& d = ray[j];
-    if (!uv[j].allFinite() || std::abs(d.z()) < 1e-9) continue;
-    double last_z = std::numeric_limits<double>::quiet_NaN();
-    Eigen::Vector2d hit(0, 0);
-    bool hit_ok = false;
-    for (int i = 0; i < n_targets; ++i) {
-      const double z = P_w0_[i].z();
-      if (z != last_z) {  // target points often share z: reuse the intersection
-        last_z = z;
-        const double lambda = (z - C_w.z()) / d.z();
-        hit_ok = lambda > 0;
-        hit = (C_w + lambda * d).head<2>();
+  // Dong's tau_m = 0.1 d first; where that finds too few consistent matches
+  // (noise larger than tau_m in the target plane), widen it twice.
+  for (const double widen : {1.0, 2.0, 4.0}) {
+    const double tau_m = widen * options_.tau_m_fraction * calib_.target.minSpacing();
+    out = AngleResult{};
+    out.match.assign(uv.size(), -1);
+    // 1. Possible matches by the circle score (Dong 2015, eqs. 18-19), with the
+    // angle each implies (eq. 20).
+    std::vector<Candidate> cand;
+    cand.reserve(uv.size() * 8);
+    for (size_t j = 0; j < uv.size(); ++j) {
+      const Eigen::Vector3d& d = ray[j];
+      if (!uv[j].allFinite() || std::abs(d.z()) < 1e-9) continue;
+      double last_z = std::numeric_limits<double>::quiet_NaN();
+      Eigen::Vector2d hit(0, 0);
+      bool hit_ok = false;
+      for (int i = 0; i < n_targets; ++i) {
+        const double z = P_w0_[i].z();
+        if (z != last_z) {  // target points often share z: reuse the intersection
+          last_z = z;
+          const double lambda = (z - C_w.z()) / d.z();
+          hit_ok = lambda > 0;
+          hit = (C_w + lambda * d).head<2>();
+        }
+        if (!hit_ok) continue;
+        const double score = std::abs(hit.norm() - radius_[i]);
+        if (score > tau_m) continue;
+        const double th = wrapAngle(std::atan2(hit.y(), hit.x()) -
+                                    std::atan2(P_w0_[i].y(), P_w0_[i].x()));
+        cand.push_back({static_cast<int>(j), i, score, th});
       }
-      if (!hit_ok) continue;
-      const double score = std::abs(hit.norm() - radius_[i]);
-      if (score > tau_m) continue;
-      const double th = wrapAngle(std::atan2(hit.y(), hit.x()) -
-                                  std::atan2(P_w0_[i].y(), P_w0_[i].x()));
-      cand.push_back({static_cast<int>(j), i, score, th});
     }
-  }
-  if (cand.empty()) {
-    out.status = AngleStatus::kTooFewPoints;
-    return out;
-  }
+    if (cand.empty()) {
+      out.status = AngleStatus::kTooFewPoints;
+      continue;
+    }
 
-  // 2. Histogram vote: bin k (0-based) <-> (k - 180) deg; each candidate votes
-  // for every bin within tau_alpha of its angle (circularly: -180 == 180).
-  std::array<int, kBins> H{};
-  const int reach = static_cast<int>(std::ceil(options_.tau_alpha_deg)) + 1;
-  for (const Candidate& c : cand) {
-    const double deg = c.theta / kDeg;
-    const int centre = static_cast<int>(std::lround(deg));
-    for (int b = centre - reach; b <= centre + reach; ++b) {
-      if (std::abs(b - deg) >= options_.tau_alpha_deg) continue;
-      int bb = b;
-      while (bb < -180) bb += 360;
-      while (bb > 180) bb -= 360;
-      ++H[bb + 180];
-      if (bb == 180) ++H[0];        // -180 and 180 are the same direction
-      else if (bb == -180) ++H[360];
-    }
-  }
-  // Peaks: the best bin, then the best ones at least 3 tau_alpha away from it
-  // and from each other (candidates for symmetric or repetitive ambiguities).
-  std::vector<int> peaks;
-  {
-    std::array<int, kBins> h = H;
-    for (int p = 0; p < 3; ++p) {
-      const int k = static_cast<int>(std::max_element(h.begin(), h.end()) - h.begin());
-      if (h[k] <= 0) break;
-      peaks.push_back(k);
-      for (int b = 0; b < kBins; ++b)
-        if (angleDistance((b - 180) * kDeg, (k - 180) * kDeg) < 3 * tau_a + 1.5 * kDeg) h[b] = 0;
-    }
-  }
-
-  // 3. One-to-one matching around each peak, then 4. LM refinement; the peak
-  // whose refinement explains most points wins.
-  struct Hypothesis {
-    AngleResult r;
-    int votes;
-  };
-  std::vector<Hypothesis> hyps;
-  for (int k : peaks) {
-    const double theta_peak = (k - 180) * kDeg;
-    // Best target per image point (Dong's M_j), then keep the best image point
-    // per target so the matching is one-to-one both ways.
-    std::vector<int> best_t(uv.size(), -1);
-    std::vector<double> best_s(uv.size(), std::numeric_limits<double>::infinity());
+    // 2. Histogram vote: bin k (0-based) <-> (k - 180) deg; each candidate votes
+    // for every bin within tau_alpha of its angle (circularly: -180 == 180).
+    std::array<int, kBins> H{};
+    const int reach = static_cast<int>(std::ceil(options_.tau_alpha_deg)) + 1;
     for (const Candidate& c : cand) {
-      if (angleDistance(c.theta, theta_peak) >= tau_a) continue;
-      if (c.score_mm < best_s[c.point]) best_s[c.point] = c.score_mm, best_t[c.point] = c.target;
-    }
-    std::vector<int> owner(n_targets, -1);
-    for (size_t j = 0; j < uv.size(); ++j) {
-      const int t = best_t[j];
-      if (t < 0) continue;
-      if (owner[t] < 0 || best_s[j] < best_s[owner[t]]) owner[t] = static_cast<int>(j);
-    }
-    std::vector<int> ids(uv.size(), -1);
-    for (int t = 0; t < n_targets; ++t)
-      if (owner[t] >= 0) ids[owner[t]] = t;
-    AngleResult r = refine(uv, ids, theta_peak);
-    if (r.status != AngleStatus::kOk) continue;
-    // Re-match by reprojection at the refined angle: each image point to the
-    // nearest predicted corner within a third of the local grid spacing. This
-    // recovers points the circle score rejected and is immune to its
-    // ambiguity where many target points share a radius.
-    const std::vector<Eigen::Vector2d> pred = predict(r.theta_rad);
-    std::vector<int> ids2(uv.size(), -1);
-    std::vector<double> d2best(n_targets, std::numeric_limits<double>::infinity());
-    std::vector<int> own2(n_targets, -1);
-    const int cols = calib_.target.cols;
-    for (size_t j = 0; j < uv.size(); ++j) {
-      int bt = -1;
-      double bd = std::numeric_limits<double>::infinity();
-      for (int t = 0; t < n_targets; ++t) {
-        const double dd = (pred[t] - uv[j]).squaredNorm();
-        if (dd < bd) bd = dd, bt = t;
-      }
-      if (bt < 0) continue;
-      // local spacing at bt from its grid neighbours' predictions
-      const int c = bt % cols;
-      const int nb = (c + 1 < cols) ? bt + 1 : bt - 1;
-      const double spacing = (pred[nb] - pred[bt]).norm();
-      if (bd > (spacing / 3) * (spacing / 3)) continue;
-      if (bd < d2best[bt]) {
-        if (own2[bt] >= 0) ids2[own2[bt]] = -1;
-        d2best[bt] = bd, own2[bt] = static_cast<int>(j), ids2[j] = bt;
+      const double deg = c.theta / kDeg;
+      const int centre = static_cast<int>(std::lround(deg));
+      for (int b = centre - reach; b <= centre + reach; ++b) {
+        if (std::abs(b - deg) >= options_.tau_alpha_deg) continue;
+        int bb = b;
+        while (bb < -180) bb += 360;
+        while (bb > 180) bb -= 360;
+        ++H[bb + 180];
+        if (bb == 180) ++H[0];        // -180 and 180 are the same direction
+        else if (bb == -180) ++H[360];
       }
     }
-    AngleResult r2 = refine(uv, ids2, r.theta_rad);
-    if (r2.status == AngleStatus::kOk && r2.points >= r.points) r = std::move(r2);
-    hyps.push_back({std::move(r), H[k]});
-  }
-  if (hyps.empty()) {
-    out.status = AngleStatus::kTooFewPoints;
-    return out;
-  }
-  std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
-    if (a.r.points != b.r.points) return a.r.points > b.r.points;
-    return a.r.rms_px < b.r.rms_px;
-  });
-  out = std::move(hyps[0].r);
+    // Peaks: the best bin, then the best ones at least 3 tau_alpha away from it
+    // and from each other (candidates for symmetric or repetitive ambiguities).
+    std::vector<int> peaks;
+    {
+      std::array<int, kBins> h = H;
+      for (int p = 0; p < 3; ++p) {
+        const int k = static_cast<int>(std::max_element(h.begin(), h.end()) - h.begin());
+        if (h[k] <= 0) break;
+        peaks.push_back(k);
+        for (int b = 0; b < kBins; ++b)
+          if (angleDistance((b - 180) * kDeg, (k - 180) * kDeg) < 3 * tau_a + 1.5 * kDeg) h[b] = 0;
+      }
+    }
 
-  // Status checks, most fundamental first. The angle stays in theta_rad for
-  // diagnostics, but callers must not use it unless status is kOk.
-  if (out.points < options_.min_points) {
-    out.status = AngleStatus::kTooFewPoints;
-    return out;
-  }
-  if (hyps.size() > 1) {
-    const AngleResult& second = hyps[1].r;
-    if (second.points >= options_.min_points &&
-        second.points >= options_.ambiguity_ratio * out.points &&
-        second.rms_px <= options_.max_rms_px &&
-        angleDistance(second.theta_rad, out.theta_rad) > 2 * tau_a) {
-      out.status = AngleStatus::kAmbiguous;
-      return out;
+    // 3. One-to-one matching around each peak, then 4. LM refinement; the peak
+    // whose refinement explains most points wins.
+    struct Hypothesis {
+      AngleResult r;
+      int votes;
+    };
+    std::vector<Hypothesis> hyps;
+    for (int k : peaks) {
+      const double theta_peak = (k - 180) * kDeg;
+      // Best target per image point (Dong's M_j), then keep the best image point
+      // per target so the matching is one-to-one both ways.
+      std::vector<int> best_t(uv.size(), -1);
+      std::vector<double> best_s(uv.size(), std::numeric_limits<double>::infinity());
+      for (const Candidate& c : cand) {
+        if (angleDistance(c.theta, theta_peak) >= tau_a) continue;
+        if (c.score_mm < best_s[c.point]) best_s[c.point] = c.score_mm, best_t[c.point] = c.target;
+      }
+      std::vector<int> owner(n_targets, -1);
+      for (size_t j = 0; j < uv.size(); ++j) {
+        const int t = best_t[j];
+        if (t < 0) continue;
+        if (owner[t] < 0 || best_s[j] < best_s[owner[t]]) owner[t] = static_cast<int>(j);
+      }
+      std::vector<int> ids(uv.size(), -1);
+      for (int t = 0; t < n_targets; ++t)
+        if (owner[t] >= 0) ids[owner[t]] = t;
+      AngleResult r = refine(uv, ids, theta_peak);
+      if (r.status != AngleStatus::kOk) continue;
+      // Re-match by reprojection at the refined angle: each image point to the
+      // nearest predicted corner within a third of the local grid spacing. This
+      // recovers points the circle score rejected and is immune to its
+      // ambiguity where many target points share a radius.
+      const std::vector<Eigen::Vector2d> pred = predict(r.theta_rad);
+      std::vector<int> ids2(uv.size(), -1);
+      std::vector<double> d2best(n_targets, std::numeric_limits<double>::infinity());
+      std::vector<int> own2(n_targets, -1);
+      const int cols = calib_.target.cols;
+      for (size_t j = 0; j < uv.size(); ++j) {
+        int bt = -1;
+        double bd = std::numeric_limits<double>::infinity();
+        for (int t = 0; t < n_targets; ++t) {
+          const double dd = (pred[t] - uv[j]).squaredNorm();
+          if (dd < bd) bd = dd, bt = t;
+        }
+        if (bt < 0) continue;
+        // local spacing at bt from its grid neighbours' predictions
+        const int c = bt % cols;
+        const int nb = (c + 1 < cols) ? bt + 1 : bt - 1;
+        const double spacing = (pred[nb] - pred[bt]).norm();
+        if (bd > (spacing / 3) * (spacing / 3)) continue;
+        if (bd < d2best[bt]) {
+          if (own2[bt] >= 0) ids2[own2[bt]] = -1;
+          d2best[bt] = bd, own2[bt] = static_cast<int>(j), ids2[j] = bt;
+        }
+      }
+      AngleResult r2 = refine(uv, ids2, r.theta_rad);
+      if (r2.status == AngleStatus::kOk && r2.points >= r.points) r = std::move(r2);
+      hyps.push_back({std::move(r), H[k]});
     }
-  }
-  // Eligibility (Dong 2015, sec. 5.B.1): ratio of the longest to the shortest
-  // grid edge between matched neighbours.
-  {
-    std::vector<int> where(n_targets, -1);
-    for (size_t j = 0; j < uv.size(); ++j)
-      if (out.match[j] >= 0) where[out.match[j]] = static_cast<int>(j);
-    const int cols = calib_.target.cols;
-    double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
-    for (int t = 0; t < n_targets; ++t) {
-      if (where[t] < 0) continue;
-      const int c = t % cols;
-      for (int nb : {c + 1 < cols ? t + 1 : -1, t + cols < n_targets ? t + cols : -1}) {
-        if (nb < 0 || where[nb] < 0) continue;
-        const double d = (uv[where[t]] - uv[where[nb]]).norm();
-        dmin = std::min(dmin, d);
-        dmax = std::max(dmax, d);
+    if (hyps.empty()) {
+      out.status = AngleStatus::kTooFewPoints;
+      continue;
+    }
+    std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
+      if (a.r.points != b.r.points) return a.r.points > b.r.points;
+      return a.r.rms_px < b.r.rms_px;
+    });
+    out = std::move(hyps[0].r);
+
+    // Status checks, most fundamental first. The angle stays in theta_rad for
+    // diagnostics, but callers must not use it unless status is kOk.
+    if (out.points < options_.min_points) {
+      out.status = AngleStatus::kTooFewPoints;
+      continue;  // a wider tau_m may find more
+    }
+    if (hyps.size() > 1) {
+      const AngleResult& second = hyps[1].r;
+      if (second.points >= options_.min_points &&
+          second.points >= options_.ambiguity_ratio * out.points &&
+          second.rms_px <= options_.max_rms_px &&
+          angleDistance(second.theta_rad, out.theta_rad) > 2 * tau_a) {
+        out.status = AngleStatus::kAmbiguous;
+        return out;  // definitive: the data fit two angles
       }
     }
-    out.d_ratio = dmax > 0 ? dmax / dmin : 0;
-    if (options_.eligibility_ratio > 0 && out.d_ratio > options_.eligibility_ratio) {
-      out.status = AngleStatus::kIneligible;
-      return out;
+    // Consistency: the image points inside the predicted board outline must be
+    // mostly explained. A wrong angle predicts the board where real corners are
+    // not matched to it.
+    {
+      const std::vector<Eigen::Vector2d> pred = predict(out.theta_rad);
+      std::vector<cv::Point2f> pts, hull;
+      for (const auto& p : pred) pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+      cv::convexHull(pts, hull);
+      int inside = 0, matched = 0;
+      for (size_t j = 0; j < uv.size(); ++j) {
+        if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(uv[j].x()), static_cast<float>(uv[j].y())), false) < 0)
+          continue;
+        ++inside;
+        matched += out.match[j] >= 0;
+      }
+      if (inside > 0 && matched < options_.min_inside_fraction * inside) {
+        out.status = AngleStatus::kInconsistent;
+        continue;
+      }
     }
-  }
-  if (out.rms_px > options_.max_rms_px) {
-    out.status = AngleStatus::kResidual;
+    // Eligibility (Dong 2015, sec. 5.B.1): ratio of the longest to the shortest
+    // grid edge between matched neighbours.
+    {
+      std::vector<int> where(n_targets, -1);
+      for (size_t j = 0; j < uv.size(); ++j)
+        if (out.match[j] >= 0) where[out.match[j]] = static_cast<int>(j);
+      const int cols = calib_.target.cols;
+      double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
+      for (int t = 0; t < n_targets; ++t) {
+        if (where[t] < 0) continue;
+        const int c = t % cols;
+        for (int nb : {c + 1 < cols ? t + 1 : -1, t + cols < n_targets ? t + cols : -1}) {
+          if (nb < 0 || where[nb] < 0) continue;
+          const double d = (uv[where[t]] - uv[where[nb]]).norm();
+          dmin = std::min(dmin, d);
+          dmax = std::max(dmax, d);
+        }
+      }
+      out.d_ratio = dmax > 0 ? dmax / dmin : 0;
+      if (options_.eligibility_ratio > 0 && out.d_ratio > options_.eligibility_ratio) {
+        out.status = AngleStatus::kIneligible;
+        return out;  // definitive: a property of the view
+      }
+    }
+    if (out.rms_px > options_.max_rms_px) {
+      out.status = AngleStatus::kResidual;
+      continue;
+    }
+    if (out.sigma_rad > options_.max_sigma_deg * kDeg) {
+      out.status = AngleStatus::kUncertain;
+      return out;  // definitive: more candidates would not make it surer
+    }
+    out.status = AngleStatus::kOk;
     return out;
   }
-  if (out.sigma_rad > options_.max_sigma_deg * kDeg) {
-    out.status = AngleStatus::kUncertain;
-    return out;
-  }
-  out.status = AngleStatus::kOk;
   return out;
 }
 

@@ -438,6 +438,11 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     for (int i = 0; i < sv.size(); ++i) inv_sv2[i] = sv[i] > 1e-10 * sv[0] ? 1 / (sv[i] * sv[i]) : 0;
     const Eigen::MatrixXd Cn = svd.matrixV() * inv_sv2.asDiagonal() * svd.matrixV().transpose();
     res.theta_stddev_rad.assign(m, 0.0);
+    for (size_t c1 = 0; c1 < cols.size(); ++c1)
+      for (size_t c2 = 0; c2 < cols.size(); ++c2)
+        if (cols[c1] < 19 && cols[c2] < 19)
+          res.calibration.covariance(cols[c1], cols[c2]) =
+              s2 * Cn(c1, c2) / (scale[c1] * scale[c2]);
     for (size_t c = 0; c < cols.size(); ++c) {
       const double var = s2 * Cn(c, c) / (scale[c] * scale[c]);
       const int col = cols[c];
@@ -465,17 +470,48 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     }
   }
 
-  AxisModel solved = AxisModel::fromParams(pout.data());
-  if (solved.t_mm < 0) {
-    // t < 0 is the same geometry with X_w flipped: rotate the world by pi about Z_w.
+  // Canonical form: t > 0 (else turn the world by pi about Z_w, which keeps
+  // every angle) and Z_w towards the camera (else flip it, negating angles).
+  // The flips re-parametrise p_out; the covariance goes along with the
+  // Jacobian of that map, taken numerically with the decisions held fixed.
+  auto flipT = [](AxisModel a) {
     const Eigen::Matrix3d F = Rz(M_PI);
-    solved.rvec_world_from_target = rvecFromRotation(F * solved.R_world_from_target());
-    solved.rvec_cam_from_world = rvecFromRotation(solved.R_cam_from_world() * F.transpose());
-    solved.t_mm = -solved.t_mm;
-  }
-  if (canonicalizeAxisDirection(&solved))
+    a.rvec_world_from_target = rvecFromRotation(F * a.R_world_from_target());
+    a.rvec_cam_from_world = rvecFromRotation(a.R_cam_from_world() * F.transpose());
+    a.t_mm = -a.t_mm;
+    return a;
+  };
+  auto flipZ = [](AxisModel a) {
+    const Eigen::Matrix3d F = Eigen::Vector3d(1, -1, -1).asDiagonal();
+    a.rvec_cam_from_world = rvecFromRotation(a.R_cam_from_world() * F);
+    a.rvec_world_from_target = rvecFromRotation(F * a.R_world_from_target());
+    return a;
+  };
+  const AxisModel raw = AxisModel::fromParams(pout.data());
+  const bool flip_t = raw.t_mm < 0;
+  AxisModel probe = flip_t ? flipT(raw) : raw;
+  const bool flip_z = canonicalizeAxisDirection(&probe);
+  auto canonical = [&](const AxisModel& a) {
+    AxisModel b = flip_t ? flipT(a) : a;
+    return flip_z ? flipZ(b) : b;
+  };
+  const AxisModel solved = canonical(raw);
+  if (flip_z)
     for (double& th : theta) th = -th;
   for (double& th : theta) th = wrapAngle(th);
+  if (flip_t || flip_z) {
+    const auto p0 = raw.params();
+    const auto q0 = solved.params();
+    Eigen::Matrix<double, 19, 19> Jm = Eigen::Matrix<double, 19, 19>::Identity();
+    for (int c = 0; c < 10; ++c) {
+      auto p = p0;
+      const double h = 1e-7 * std::max(1.0, std::abs(p[c]));
+      p[c] += h;
+      const auto q = canonical(AxisModel::fromParams(p.data())).params();
+      for (int r = 0; r < 10; ++r) Jm(9 + r, 9 + c) = (q[r] - q0[r]) / h;
+    }
+    res.calibration.covariance = Jm * res.calibration.covariance * Jm.transpose();
+  }
 
   double tmin = 0, tmax = 0;
   for (double th : theta) tmin = std::min(tmin, th), tmax = std::max(tmax, th);

@@ -20,6 +20,7 @@ enum class AngleStatus {
   kUncertain,      // sigma_theta above max_sigma_deg
   kIneligible,     // oblique view: d_max > eligibility_ratio * d_min (Dong sec. 5.B.1)
   kNoPoints,       // no image points at all
+  kInconsistent,   // the image points inside the predicted board do not fit it
 };
 const char* angleStatusName(AngleStatus s);  // one word: ok, too_few_points, ...
 
@@ -32,13 +33,18 @@ struct AngleEstimatorOptions {
   double eligibility_ratio = 3.0;    // d_max / d_min limit; <= 0 disables
   double ambiguity_ratio = 0.7;      // second peak / first peak above this -> ambiguous
   double outlier_px = 3.0;           // matched points farther than this after LM are dropped
+  // Of the image points inside the predicted board outline, at least this
+  // fraction must be matched (a wrong angle leaves real corners unexplained).
+  double min_inside_fraction = 0.7;
   std::string validate() const;
 };
 
 struct AngleResult {
   AngleStatus status = AngleStatus::kNoPoints;
   double theta_rad = 0;    // valid only when status == kOk (also set, for diagnostics, otherwise)
-  double sigma_rad = 0;    // 1-sigma from the refinement's covariance and residuals
+  double sigma_rad = 0;    // 1-sigma: hypot(sigma_meas_rad, sigma_cal_rad)
+  double sigma_meas_rad = 0;  // from this frame's residuals and the refinement's covariance
+  double sigma_cal_rad = 0;   // the calibration's own uncertainty propagated to theta
   int points = 0;          // matched points used in the refinement
   double rms_px = 0;       // residual RMS of those points
   double d_ratio = 0;      // d_max / d_min of the matched grid
@@ -78,6 +84,11 @@ class AngleEstimator {
   Eigen::Matrix3d R_cw_;
   std::vector<Eigen::Vector3d> P_w0_;   // target points in world at theta = 0
   std::vector<double> radius_;          // their distance from the axis
+  // Calibration-propagated sigma of theta on a grid over the turn (empty if
+  // the calibration carries no covariance).
+  std::vector<double> sigma_cal_grid_;
+  double sigmaCal(double theta) const;
+  AngleResult finish(AngleResult r, const std::vector<Eigen::Vector2d>& uv) const;
 };
 
 }  // namespace gonio::vision

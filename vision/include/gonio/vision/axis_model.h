@@ -48,9 +48,17 @@ struct AxisModel {
 
 // Everything needed to turn image points into an angle. Self-contained.
 struct AxisCalibration {
+  static constexpr int kNumParams = CameraIntrinsics::kNumParams + AxisModel::kNumParams;  // 19
+
   CameraIntrinsics camera;
   Target target;
   AxisModel axis;
+  // Covariance of [intrinsics (9), p_out (10)] from the calibration's bundle
+  // adjustment (zero rows/columns for parameters it kept fixed; all zero if
+  // unknown). Units: pixels, mm and radians as in the parameter layouts. The
+  // angle estimator propagates it into every angle's sigma.
+  Eigen::Matrix<double, kNumParams, kNumParams> covariance =
+      Eigen::Matrix<double, kNumParams, kNumParams>::Zero();
 };
 
 // Projection of a target point X_t (3 values, z = 0) at angle theta (radians);
