@@ -172,10 +172,10 @@ int main(int argc, char** argv) {
               "spurious / frame | ms / frame |\n|---|---|---|---|---|---|---|---|---|\n");
   for (const Scenario& s : scenarios) {
     const CameraIntrinsics cam = camera(s.distorted);
-    Stats ours, labeled, sb, sb_acc, classic;
+    Stats ours, ours_default, labeled, sb, sb_acc, classic;
     for (int i = 0; i < n; ++i) {
       const Frame f = makeFrame(s, cam, i);
-      CornerDetectorOptions o;
+      CornerDetectorOptions o;  // told the smallest spacing to expect (Dong's d in pixels)
       o.min_spacing_px = std::min(10.0, 0.6 * s.spacing_px);
       auto t0 = Clock::now();
       const std::vector<Corner> c = detectCorners(f.r.image, o);
@@ -183,6 +183,12 @@ int main(int argc, char** argv) {
       std::vector<Eigen::Vector2d> uv;
       for (const auto& k : c) uv.push_back(k.uv);
       ours.add(f, uv, t);
+      t0 = Clock::now();
+      const std::vector<Corner> cd = detectCorners(f.r.image);
+      t = msSince(t0);
+      uv.clear();
+      for (const auto& k : cd) uv.push_back(k.uv);
+      ours_default.add(f, uv, t);
 
       const bool full = s.occluded == 0 && s.shift_out == 0;
       if (!full) continue;  // the full-board detectors need the whole board
@@ -217,6 +223,7 @@ int main(int argc, char** argv) {
       classic.add(f, ok ? toEigen(p) : std::vector<Eigen::Vector2d>{}, t);
     }
     std::printf("%s\n", ours.row(s.name, "gonio detectCorners").c_str());
+    std::printf("%s\n", ours_default.row(s.name, "gonio detectCorners, default options").c_str());
     if (labeled.frames) {
       std::printf("%s\n", labeled.row(s.name, "gonio detectBoardLabeled").c_str());
       std::printf("%s\n", sb.row(s.name, "OpenCV SB").c_str());

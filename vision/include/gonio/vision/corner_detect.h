@@ -38,7 +38,10 @@ struct CornerDetectorOptions {
   int max_corners = 2000;      // bound on the output
   // Additions (defaults measured in bench/corner_accuracy.cpp):
   double smoothing_sigma_px = 1.2;  // Gaussian pre-smoothing for response and refinement
-  int refine_half_window_px = 3;    // saddle fit window (2h+1)^2; kept below spacing / 2
+  // Largest saddle-fit window half-size h (window (2h+1)^2 px). Each corner gets
+  // h = 0.2 x the distance to its nearest neighbouring corner (detected or predicted),
+  // at least 0.45 x min_spacing_px, at most this; larger windows average more noise.
+  int refine_half_window_px = 5;
   std::string validate() const;     // empty when valid, otherwise what is wrong
 };
 
