@@ -42,7 +42,9 @@ void placeCamera(const vision::Target& t, double a_deg, double b_deg, double D, 
   const Vector3d n = vision::Rz(mid * kDeg) * m->R_world_from_target().col(2);
   Vector3d L = Vector3d::Zero();
   for (double ang : {a_deg, mid, b_deg}) L += vision::Rz(ang * kDeg) * c / 3.0;
-  const Vector3d nh = vision::Rz(side_deg * kDeg) * n;
+  // The printed face is the -z_t side (target z points into the print, as in
+  // OpenCV's board poses and vision::renderTarget), so the camera sits on -n.
+  const Vector3d nh = -(vision::Rz(side_deg * kDeg) * n);
   const double e = elev_deg * kDeg;
   const Vector3d dir = Vector3d(nh.x() * std::cos(e), nh.y() * std::cos(e), nh.z() + std::sin(e)).normalized();
   lookAt(L + D * dir, L, Vector3d::UnitZ(), m);
@@ -112,7 +114,9 @@ Result<ScenePreset> makeScene(const std::string& placement, const vision::Target
     // the half-diagonal from the axis.
     const double w = (target.cols - 1) * target.square_mm, h = (target.rows - 1) * target.square_mm;
     const double hd = halfDiagonal(target);
-    m.rvec_world_from_target = Vector3d(0, 0, -std::atan2(h, w));
+    // Turned over (Rx(pi)) so the printed face looks up at the camera.
+    m.rvec_world_from_target =
+        vision::rvecFromRotation(vision::Rz(std::atan2(h, w)) * Rx(M_PI));
     m.t_mm = -hd + 0.31 * hd;
     lookAt(Vector3d(10, 5, 750) * scale, Vector3d::Zero(), Vector3d::UnitY(), &m);
     s.calib_min_deg = -180, s.calib_max_deg = 180, s.test_min_deg = -180, s.test_max_deg = 180;

@@ -1,0 +1,127 @@
+// Speed of the measurement chain on one core (Google Benchmark):
+//   angle from points (Algorithm 1), full measurement of a rendered image
+//   (corner detection + Algorithm 1) at 640x480 and 1280x960, axis
+//   calibration with m = 16 views.
+//   build/bin/speed [--benchmark_filter=...]
+// Images are rendered once per benchmark (outside the timed loop) from the
+// "dong" placement with blur 0.8 px and noise 2 grey levels.
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "gonio/app/scenes.h"
+#include "gonio/vision/angle_estimator.h"
+#include "gonio/vision/axis_calibration.h"
+#include "gonio/vision/corner_detect.h"
+#include "gonio/vision/render.h"
+
+using namespace gonio;
+using namespace gonio::vision;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+AxisCalibration scene(int width, int height) {
+  auto s = app::makeScene("dong", app::nominalTarget(), "mild", width, height);
+  if (!s) std::abort();
+  return {s->camera, s->target, s->axis};
+}
+
+std::vector<Eigen::Vector2d> points(const AxisCalibration& c, double theta, double sigma,
+                                    std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0, sigma);
+  std::vector<Eigen::Vector2d> uv;
+  const auto T = c.axis.camFromTarget(theta);
+  for (int i = 0; i < c.target.numPoints(); ++i)
+    uv.push_back(project(c.camera, T * c.target.point(i)) + Eigen::Vector2d(n(rng), n(rng)));
+  std::shuffle(uv.begin(), uv.end(), rng);
+  return uv;
+}
+
+void BM_AngleFromPoints(benchmark::State& state) {
+  const AxisCalibration c = scene(640, 480);
+  const AngleEstimator est(c);
+  std::mt19937_64 rng(1);
+  std::vector<std::vector<Eigen::Vector2d>> frames;
+  for (int k = 0; k < 64; ++k) frames.push_back(points(c, (5 + k * 1.3) * kDeg, 0.1, rng));
+  size_t k = 0;
+  int ok = 0;
+  for (auto _ : state) {
+    const AngleResult r = est.estimate(frames[k++ % frames.size()]);
+    ok += r.ok();
+    benchmark::DoNotOptimize(r.theta_rad);
+  }
+  state.counters["ok_fraction"] = static_cast<double>(ok) / state.iterations();
+}
+BENCHMARK(BM_AngleFromPoints)->Unit(benchmark::kMicrosecond);
+
+void BM_MeasureImage(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0)), h = w * 3 / 4;
+  const AxisCalibration c = scene(w, h);
+  const AngleEstimator est(c);
+  RenderOptions ro;
+  ro.blur_sigma_px = 0.8 * w / 640.0;
+  ro.noise_sigma_grey = 2;
+  std::vector<cv::Mat> images;
+  for (int k = 0; k < 8; ++k) {
+    ro.seed = k + 1;
+    images.push_back(renderTarget(c.camera, c.target, c.axis.camFromTarget((10 + 9 * k) * kDeg), ro).image);
+  }
+  CornerDetectorOptions co;
+  size_t k = 0;
+  int ok = 0;
+  for (auto _ : state) {
+    const std::vector<Corner> corners = detectCorners(images[k++ % images.size()], co);
+    std::vector<Eigen::Vector2d> uv;
+    uv.reserve(corners.size());
+    for (const Corner& cr : corners) uv.push_back(cr.uv);
+    const AngleResult r = est.estimate(uv);
+    ok += r.ok();
+    benchmark::DoNotOptimize(r.theta_rad);
+  }
+  state.counters["ok_fraction"] = static_cast<double>(ok) / state.iterations();
+}
+BENCHMARK(BM_MeasureImage)->Arg(640)->Arg(1280)->Unit(benchmark::kMillisecond);
+
+void BM_DetectCornersOnly(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0)), h = w * 3 / 4;
+  const AxisCalibration c = scene(w, h);
+  RenderOptions ro;
+  ro.blur_sigma_px = 0.8 * w / 640.0;
+  ro.noise_sigma_grey = 2;
+  const cv::Mat img = renderTarget(c.camera, c.target, c.axis.camFromTarget(40 * kDeg), ro).image;
+  for (auto _ : state) benchmark::DoNotOptimize(detectCorners(img).size());
+}
+BENCHMARK(BM_DetectCornersOnly)->Arg(640)->Arg(1280)->Unit(benchmark::kMillisecond);
+
+void BM_AxisCalibration16(benchmark::State& state) {
+  const bool known = state.range(0) == 1;
+  const AxisCalibration c = scene(640, 480);
+  std::mt19937_64 rng(3);
+  std::vector<LabeledView> views;
+  for (int v = 0; v <= 16; ++v) {
+    const double th = v == 0 ? 0.0 : (v * 90.0 / 16) * kDeg;
+    LabeledView lv;
+    lv.name = "v" + std::to_string(v);
+    std::normal_distribution<double> n(0, 0.1);
+    const auto T = c.axis.camFromTarget(th);
+    for (int i = 0; i < c.target.numPoints(); ++i) {
+      lv.ids.push_back(i);
+      lv.uv.push_back(project(c.camera, T * c.target.point(i)) + Eigen::Vector2d(n(rng), n(rng)));
+    }
+    views.push_back(lv);
+  }
+  AxisCalibrationOptions o;
+  if (known) o.intrinsics = c.camera;
+  for (auto _ : state) {
+    const AxisCalibrationResult r = calibrateAxis(c.target, views, 640, 480, o);
+    if (!r.ok) state.SkipWithError(r.error.c_str());
+    benchmark::DoNotOptimize(r.rms_px);
+  }
+}
+BENCHMARK(BM_AxisCalibration16)->Arg(0)->Arg(1)->ArgName("intrinsics_known")->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
