@@ -215,9 +215,20 @@ CalibrationProvenance provenanceFor(const std::string& source,
 
 // --- subcommands ----------------------------------------------------------
 
+// A calibration whose reprojection RMS is above this is refused, not written.
+constexpr double kDefaultMaxCalibrationRmsPx = 1.0;
+
+std::optional<Failure> checkRms(const std::string& source, double rms_px, double max_rms_px) {
+  if (!(rms_px <= max_rms_px))
+    return input(source + ": calibration failed: reprojection RMS " + std::to_string(rms_px) +
+                 " px is above --max-rms-px " + std::to_string(max_rms_px) +
+                 " (wrong target size, mislabeled points, or a degenerate sequence)");
+  return std::nullopt;
+}
+
 struct IntrinsicsArgs {
   std::string target, out, loss = "huber", image_size;
-  double loss_scale = 1.0;
+  double loss_scale = 1.0, max_rms_px = kDefaultMaxCalibrationRmsPx;
   FrameSource src;
   bool strict = false, fix_k3 = false, fix_tangential = false;
 };
@@ -251,6 +262,7 @@ std::optional<Failure> cmdIntrinsics(const IntrinsicsArgs& a, Console& console) 
   const auto res = vision::calibrateIntrinsics(target.value(), in->views, w, h, opts);
   if (!res.ok) return input(a.src.name() + ": intrinsic calibration failed: " + res.error);
   for (const auto& wmsg : res.warnings) console.warn(wmsg);
+  if (auto f = checkRms(a.src.name(), res.rms_px, a.max_rms_px)) return f;
   CalibrationFile file;
   file.camera = res.camera;
   file.target = target.value();
@@ -270,7 +282,7 @@ std::optional<Failure> cmdIntrinsics(const IntrinsicsArgs& a, Console& console) 
 
 struct AxisArgs {
   std::string target, intrinsics, out, loss = "huber", image_size;
-  double loss_scale = 1.0;
+  double loss_scale = 1.0, max_rms_px = kDefaultMaxCalibrationRmsPx;
   FrameSource src;
   bool strict = false, refine_intrinsics = false, fix_tangential = false, estimate_k3 = false;
 };
@@ -322,6 +334,7 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   if (!res.ok) return input(a.src.name() + ": axis calibration failed: " + res.error);
   for (const auto& r : res.relabeled) console.warn("corner numbering corrected: " + r);
   for (const auto& wmsg : res.warnings) console.warn(wmsg);
+  if (auto f = checkRms(a.src.name(), res.rms_px, a.max_rms_px)) return f;
   CalibrationFile file;
   file.camera = res.calibration.camera;
   file.target = target.value();
@@ -504,6 +517,7 @@ int runGonio(int argc, char** argv) {
   ci->add_option("--loss", ia.loss, "robust loss of the bundle adjustment: none, huber, cauchy, welsch");
   ci->add_option("--loss-scale", ia.loss_scale, "robust loss scale c, pixels");
   ci->add_option("--image-size", ia.image_size, "WIDTHxHEIGHT; needed with --points");
+  ci->add_option("--max-rms-px", ia.max_rms_px, "refuse a calibration with a larger reprojection RMS, pixels");
   ci->add_flag("--strict", ia.strict, "a frame without the board is an error, not skipped");
   ci->add_flag("--fix-k3", ia.fix_k3, "keep k3 = 0");
   ci->add_flag("--fix-tangential", ia.fix_tangential, "keep p1 = p2 = 0");
@@ -523,6 +537,7 @@ int runGonio(int argc, char** argv) {
   ca->add_flag("--refine-intrinsics", aa.refine_intrinsics,
                "refine the given --intrinsics in the bundle adjustment");
   ca->add_option("--image-size", aa.image_size, "WIDTHxHEIGHT; needed with --points without --intrinsics");
+  ca->add_option("--max-rms-px", aa.max_rms_px, "refuse a calibration with a larger reprojection RMS, pixels");
   ca->add_flag("--strict", aa.strict, "a frame without the board is an error, not skipped");
   ca->add_flag("--fix-tangential", aa.fix_tangential, "keep p1 = p2 = 0 (intrinsics from the sequence)");
   ca->add_flag("--estimate-k3", aa.estimate_k3, "also estimate k3 (intrinsics from the sequence)");
