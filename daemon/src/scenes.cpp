@@ -43,10 +43,11 @@ void placeCamera(const vision::Target& t, double a_deg, double b_deg, double D, 
   Vector3d L = Vector3d::Zero();
   for (double ang : {a_deg, mid, b_deg}) L += vision::Rz(ang * kDeg) * c / 3.0;
   // The printed face is the -z_t side (target z points into the print, as in
-  // OpenCV's board poses and vision::renderTarget), so the camera sits on -n.
+  // OpenCV's board poses and vision::renderTarget), so the camera sits on the
+  // -n side horizontally, at the height the elevation gives.
   const Vector3d nh = -(vision::Rz(side_deg * kDeg) * n);
   const double e = elev_deg * kDeg;
-  const Vector3d dir = Vector3d(nh.x() * std::cos(e), nh.y() * std::cos(e), nh.z() + std::sin(e)).normalized();
+  const Vector3d dir = Vector3d(nh.x() * std::cos(e), nh.y() * std::cos(e), n.z() + std::sin(e)).normalized();
   lookAt(L + D * dir, L, Vector3d::UnitZ(), m);
 }
 
