@@ -5,12 +5,14 @@
 //   corner_accuracy [frames_per_scenario]     (default 12)
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <random>
 #include <string>
@@ -143,6 +145,14 @@ std::vector<Eigen::Vector2d> toEigen(const std::vector<cv::Point2f>& p) {
   return o;
 }
 
+// CPU time of this thread: the figure that matters on a loaded 2-core machine, where
+// wall time also counts the other processes' slices.
+double threadCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -234,34 +244,52 @@ int main(int argc, char** argv) {
   }
 
   // Speed, one thread, median of repeated runs on one rendered frame per size.
-  std::printf("\n| operation | image | median ms |\n|---|---|---|\n");
+  std::printf("\n| operation | image | median wall ms | median thread CPU ms |\n|---|---|---|---|\n");
+  auto timeIt = [](int reps, const std::function<void()>& f) {
+    std::vector<double> wall, cpu;
+    for (int i = 0; i < reps; ++i) {
+      const double c0 = threadCpuMs();
+      const auto t0 = Clock::now();
+      f();
+      wall.push_back(msSince(t0));
+      cpu.push_back(threadCpuMs() - c0);
+    }
+    return std::pair{median(wall), median(cpu)};
+  };
   for (int scale : {1, 2}) {
     const CameraIntrinsics cam = camera(true, 640 * scale, 480 * scale);
     Scenario s{"speed", true, 28.0 * scale, 30, 1.0, 2.0};
-    std::vector<double> tr, td, tf;
     Frame f;
-    for (int i = 0; i < 5; ++i) {
-      auto t0 = Clock::now();
-      f = makeFrame(s, cam, i);
-      tr.push_back(msSince(t0));
-    }
-    for (int i = 0; i < 30; ++i) {
-      auto t0 = Clock::now();
-      const auto c = detectCorners(f.r.image);
-      td.push_back(msSince(t0));
-    }
+    int i = 0;
+    const auto tr = timeIt(5, [&] { f = makeFrame(s, cam, i++); });
+    const auto td = timeIt(30, [&] { detectCorners(f.r.image); });
     std::vector<Eigen::Vector2d> pred;
     for (const auto& p : f.r.truth_uv) pred.push_back(p + Eigen::Vector2d(0.7, -0.5));
-    for (int i = 0; i < 30; ++i) {
-      auto t0 = Clock::now();
+    const auto tf = timeIt(30, [&] {
       std::vector<bool> ok;
       refineCorners(f.r.image, pred, 3.0, &ok);
-      tf.push_back(msSince(t0));
-    }
+    });
     const std::string size = std::to_string(cam.width) + "x" + std::to_string(cam.height);
-    std::printf("| renderTarget (supersample 4, distorted) | %s | %.1f |\n", size.c_str(), median(tr));
-    std::printf("| detectCorners | %s | %.2f |\n", size.c_str(), median(td));
-    std::printf("| refineCorners (54 points, radius 3 px) | %s | %.2f |\n", size.c_str(), median(tf));
+    std::printf("| renderTarget (supersample 4, distorted) | %s | %.1f | %.1f |\n", size.c_str(),
+                tr.first, tr.second);
+    std::printf("| detectCorners (rendered board) | %s | %.2f | %.2f |\n", size.c_str(), td.first,
+                td.second);
+    std::printf("| refineCorners (54 points, radius 3 px) | %s | %.2f | %.2f |\n", size.c_str(),
+                tf.first, tf.second);
   }
+  // Real photos: cluttered lab scenes (OpenCV's left01..14), where most of the time goes
+  // into rejecting X-like clutter.
+  std::vector<double> rw, rc;
+  for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
+    const cv::Mat g = cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
+                                 cv::IMREAD_GRAYSCALE);
+    if (g.empty()) continue;
+    const auto t = timeIt(10, [&] { detectCorners(g); });
+    rw.push_back(t.first);
+    rc.push_back(t.second);
+  }
+  if (!rw.empty())
+    std::printf("| detectCorners (opencv-left photos, median over %zu) | 640x480 | %.2f | %.2f |\n",
+                rw.size(), median(rw), median(rc));
   return 0;
 }
