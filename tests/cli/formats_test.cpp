@@ -452,6 +452,8 @@ TEST(Scenes, DongPlacementUsesThePapersCamera) {
   EXPECT_EQ(s->camera.cy, 243);
   EXPECT_EQ(s->camera.width, 640);
   EXPECT_EQ(s->axis.t_mm, 200);
+  EXPECT_EQ(s->calib_min_deg, 0);  // Dong's (0, 90), counter-clockwise seen from the camera
+  EXPECT_EQ(s->calib_max_deg, 90);
 }
 
 TEST(Scenes, ScaleWithImageAndBoard) {

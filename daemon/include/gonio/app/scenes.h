@@ -10,8 +10,8 @@
 //             The paper's literal rvec_wt, rvec_cw, T_cw put the board behind
 //             the camera under eqs. (14-15) as written (and the paper does not
 //             give its rotation-vector convention), so this keeps the paper's
-//             camera, board, t and range and places the camera so the board
-//             stays in view over the whole range.
+//             camera, board, t and range and places the camera (on the printed
+//             side) so the board stays in view over the whole range.
 //   oblique   a rudder: board plane containing the hinge axis, camera 30 deg to
 //             the side and 15 deg above the board's normal, -30..30 deg.
 //   edge-on   board plane containing the axis, camera facing it at 0 deg,
