@@ -51,6 +51,12 @@ class Console {
       std::fprintf(stderr, "%s %d/%d %s\n", verb.c_str(), i, n, item.c_str());
     }
   }
+  // Informational lines (silenced by --quiet like progress).
+  void info(const std::string& msg) {
+    if (quiet_) return;
+    finish();
+    std::fprintf(stderr, "%s\n", msg.c_str());
+  }
   void warn(const std::string& msg) {
     finish();
     std::fprintf(stderr, "gonio: warning: %s\n", msg.c_str());
@@ -332,7 +338,8 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
                    static_cast<int>(in->views.size()), "views");
   const auto res = vision::calibrateAxis(target.value(), in->views, w, h, opts);
   if (!res.ok) return input(a.src.name() + ": axis calibration failed: " + res.error);
-  for (const auto& r : res.relabeled) console.warn("corner numbering corrected: " + r);
+  // A detector numbers the corners from either end; renumbering is routine.
+  for (const auto& r : res.relabeled) console.info("calibrate: " + r);
   for (const auto& wmsg : res.warnings) console.warn(wmsg);
   if (auto f = checkRms(a.src.name(), res.rms_px, a.max_rms_px)) return f;
   CalibrationFile file;
@@ -371,6 +378,7 @@ struct MeasureArgs {
 std::optional<Failure> cmdMeasure(const MeasureArgs& a, Console& console) {
   if (auto f = checkSource(a.src)) return f;
   if (const std::string why = a.est.validate(); !why.empty()) return usage(why);
+  if (const std::string why = a.det.validate(); !why.empty()) return usage(why);
   if (auto f = checkOutput(a.out)) return f;
   auto cal = readAxisCalibrationFile(a.calibration);
   if (!cal) return input(cal.error());
@@ -557,6 +565,7 @@ int runGonio(int argc, char** argv) {
   me->add_option("--tau-alpha-deg", ma.est.tau_alpha_deg, "histogram half-width, degrees");
   me->add_option("--min-spacing-px", ma.det.min_spacing_px, "corner detector: smallest corner spacing");
   me->add_option("--min-contrast", ma.det.min_contrast, "corner detector: grey levels between squares");
+  me->add_option("--smoothing-px", ma.det.smoothing_sigma_px, "corner detector: Gaussian pre-smoothing sigma");
   addQuiet(me);
 
   std::string diff_a, diff_b;
@@ -573,8 +582,9 @@ int runGonio(int argc, char** argv) {
   si->add_option("--frames", sa.o.frames, "test frames");
   si->add_option("--calibration-frames", sa.o.calibration_frames, "calibration frames (first = reference, 0 deg)");
   si->add_option("--placement", sa.o.placement, "camera/axis geometry: dong, oblique, edge-on, in-plane");
-  si->add_option("--range-deg", sa.range, "angle range A B for calibration and test frames (default: the placement's)")
-      ->expected(2);
+  si->add_option("--range-deg", sa.range, "angle range A B for calibration and test frames")
+      ->expected(2)
+      ->default_str("the placement's");
   si->add_option("--blur", sa.o.blur_px, "optical blur sigma, pixels");
   si->add_option("--noise", sa.o.noise_grey, "image noise sigma, grey levels");
   si->add_option("--exposure-jitter", sa.o.exposure_jitter, "exposure = 1 +- uniform(F)");
