@@ -19,6 +19,16 @@ using test::slurp;
 using test::spit;
 using test::TempDir;
 
+// Parameters print as one identifier-like word (they end up in ctest's test names).
+std::string token(const char* text) {
+  std::string t;
+  for (const char* c = text; *c; ++c) {
+    if (std::isalnum(static_cast<unsigned char>(*c))) t += *c;
+    else if (!t.empty() && t.back() != '_') t += '_';
+  }
+  return t;
+}
+
 bool contains(const std::string& s, const std::string& sub) { return s.find(sub) != std::string::npos; }
 
 // ---------------------------------------------------------------- target
@@ -41,6 +51,8 @@ struct BadTarget {
   const char* text;
   const char* expect;  // in the message, besides the file name
 };
+
+void PrintTo(const BadTarget& b, std::ostream* os) { *os << token(b.expect); }
 
 class TargetFileErrors : public ::testing::TestWithParam<BadTarget> {};
 
@@ -203,6 +215,8 @@ struct BadNode {
   const char* expect;   // in the message
 };
 
+void PrintTo(const BadNode& b, std::ostream* os) { *os << token(b.expect); }
+
 class CalibrationFileErrors : public ::testing::TestWithParam<BadNode> {};
 
 TEST_P(CalibrationFileErrors, NameFileAndNode) {
@@ -288,6 +302,8 @@ struct BadCsv {
   const char* text;
   const char* expect;  // after "path"
 };
+
+void PrintTo(const BadCsv& b, std::ostream* os) { *os << token(b.expect); }
 
 class PointsCsvErrors : public ::testing::TestWithParam<BadCsv> {};
 
