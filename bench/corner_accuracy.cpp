@@ -291,5 +291,46 @@ int main(int argc, char** argv) {
   if (!rw.empty())
     std::printf("| detectCorners (opencv-left photos, median over %zu) | 640x480 | %.2f | %.2f |\n",
                 rw.size(), median(rw), median(rc));
+  // Real photos, no ground truth: the reprojection RMS of cv::calibrateCamera over all
+  // 13 views with each detector's corners (same views, same model) ranks them.
+  {
+    const Target t{Target::Type::kCheckerboard, 9, 6, 25.0};
+    std::vector<cv::Point3f> obj;
+    for (int id = 0; id < t.numPoints(); ++id)
+      obj.emplace_back(t.point(id).x(), t.point(id).y(), 0.f);
+    std::vector<std::vector<cv::Point2f>> v_sb, v_csp, v_ours;
+    cv::Size size;
+    for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
+      const cv::Mat g = cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
+                                   cv::IMREAD_GRAYSCALE);
+      if (g.empty()) continue;
+      size = g.size();
+      std::vector<cv::Point2f> sb;
+      if (!cv::findChessboardCornersSB(g, {t.cols, t.rows}, sb, cv::CALIB_CB_NORMALIZE_IMAGE)) continue;
+      const auto b = detectBoardLabeled(g, t);
+      if (!b) continue;
+      std::vector<cv::Point2f> csp = sb, ours;
+      cv::cornerSubPix(g, csp, {5, 5}, {-1, -1},
+                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
+      for (const auto& p : b->uv) ours.emplace_back(p.x(), p.y());
+      v_sb.push_back(sb);
+      v_csp.push_back(csp);
+      v_ours.push_back(ours);
+    }
+    if (!v_sb.empty()) {
+      std::printf("\nopencv-left photos (%zu views, 9x6): cv::calibrateCamera reprojection RMS "
+                  "with each detector's corners\n\n| corners | RMS px |\n|---|---|\n",
+                  v_sb.size());
+      const std::vector<std::vector<cv::Point3f>> objs(v_sb.size(), obj);
+      for (auto [name, views] : {std::pair{"OpenCV SB", &v_sb},
+                                 std::pair{"OpenCV SB + cornerSubPix 11x11 window", &v_csp},
+                                 std::pair{"gonio detectBoardLabeled", &v_ours}}) {
+        cv::Mat K, dist;
+        std::vector<cv::Mat> rv, tv;
+        std::printf("| %s | %.4f |\n", name, cv::calibrateCamera(objs, *views, size, K, dist, rv, tv));
+      }
+    }
+  }
+
   return 0;
 }
