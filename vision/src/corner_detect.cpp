@@ -322,7 +322,7 @@ std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptio
   const int rd = std::max(1, static_cast<int>(std::lround(ring / std::sqrt(2.0))));
   const int ring_off[8][2] = {{ri, 0}, {rd, rd}, {0, ri}, {-rd, rd},
                               {-ri, 0}, {-rd, -rd}, {0, -ri}, {rd, -rd}};
-  const float pre_contrast = static_cast<float>(0.25 * options.min_contrast);
+  const float pre_contrast = static_cast<float>(0.4 * options.min_contrast);
   std::vector<Corner> cand;
   for (int y = border; y < H - border; ++y) {
     const float* r0 = resp.ptr<float>(y - 1);
