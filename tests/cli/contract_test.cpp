@@ -188,6 +188,46 @@ TEST(Contract, ImagePipelineRecoversTheAngles) {
   EXPECT_GE(c.answered_occluded, 0.85 * c.occluded);
 }
 
+// The board turns towards edge-on: near the ends the views must be refused,
+// and whatever is answered must be right.
+TEST(Contract, ImagePipelineEdgeOnWithDistortion) {
+  TempDir d;
+  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--placement", "edge-on", "--distortion", "mild",
+                          "--calibration-frames", "10", "--frames", "12", "--occluded-fraction", "0.4",
+                          "--blur", "0.8", "--noise", "1.5", "--seed", "9", "-q"}));
+  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images", "sim/calib",
+                          "--out", "axis.yaml", "-q"}));
+  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--images", "sim/test", "--out",
+                          "angles.csv", "-q"}));
+  compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
+  auto truth = readTruthCsv(d / "sim/truth.csv");
+  auto angles = readAnglesCsv(d / "angles.csv");
+  ASSERT_TRUE(truth.ok() && angles.ok());
+  ASSERT_EQ(truth->size(), angles->size());
+  for (size_t i = 0; i < truth->size(); ++i) {
+    const auto& t = truth->at(i);
+    const auto& a = angles->at(i);
+    ASSERT_EQ(t.frame, a.frame);
+    if (std::abs(t.angle_deg) <= 60 && !t.occluded.value_or(false))
+      EXPECT_EQ(a.status, "ok") << t.frame << " at " << t.angle_deg << " deg";
+  }
+}
+
+// In-plane board over the whole turn from images (intrinsics given).
+TEST(Contract, ImagePipelineInPlaneWholeTurn) {
+  TempDir d;
+  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--placement", "in-plane", "--distortion", "mild",
+                          "--calibration-frames", "10", "--frames", "12", "--occluded-fraction", "0.4",
+                          "--blur", "0.8", "--noise", "1.5", "--seed", "10", "-q"}));
+  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--intrinsics",
+                          "sim/truth_axis.yaml", "--images", "sim/calib", "--out", "axis.yaml", "-q"}));
+  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--images", "sim/test", "--out",
+                          "angles.csv", "-q"}));
+  const Comparison c = compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
+  EXPECT_EQ(c.answered_unoccluded, c.unoccluded);
+  EXPECT_GE(c.answered_occluded, 0.85 * c.occluded);
+}
+
 TEST(Contract, ImageWithoutCornersGivesNoTarget) {
   TempDir d;
   ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--frames", "1"}));
@@ -426,6 +466,18 @@ TEST_F(BadInput, ReportWithBadTruth) {
                           "sim/test_points.csv", "--out", "angles.csv"}));
   const auto r = gonio(d, {"report", "--truth", "truth.csv", "angles.csv"});
   expectCleanFailure(r, 1, "truth.csv:1", "");
+}
+
+TEST_F(BadInput, BadSimulateValueIsAUsageError) {
+  const auto r = gonio(d, {"simulate", "--out", "s3", "--occluded-fraction", "1.5"});
+  expectCleanFailure(r, 2, "--occluded-fraction", "");
+  EXPECT_FALSE(fs::exists(d / "s3"));
+}
+
+TEST_F(BadInput, BadImageSizeIsAUsageError) {
+  const auto r = gonio(d, {"calibrate", "intrinsics", "--target", "sim/target.yaml", "--points",
+                           "sim/calib_points.csv", "--image-size", "640", "--out", "intr.yaml"});
+  expectCleanFailure(r, 2, "--image-size", d / "intr.yaml");
 }
 
 TEST_F(BadInput, UnknownPlacementIsAUsageError) {
