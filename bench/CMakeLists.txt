@@ -2,7 +2,7 @@ file(GLOB GONIO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cp
 foreach(src ${GONIO_BENCH_SOURCES})
   get_filename_component(n ${src} NAME_WE)
   add_executable(${n} ${src})
-  target_link_libraries(${n} PRIVATE gonio::vision opencv_imgcodecs benchmark::benchmark)
+  target_link_libraries(${n} PRIVATE gonio::vision opencv_imgcodecs yaml-cpp benchmark::benchmark)
   if(TARGET gonio::app)
     target_link_libraries(${n} PRIVATE gonio::app)
   endif()
