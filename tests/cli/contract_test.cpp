@@ -163,6 +163,7 @@ TEST(Contract, DiffOfAFileWithItselfIsZero) {
   ASSERT_RUN_OK(r);
   EXPECT_EQ(std::stod(r.out), 0.0) << r.out;
   EXPECT_CONTAINS(r.out, "px");
+  EXPECT_CONTAINS(r.out, "axis: 0.000000 px max");
 }
 
 // Rendered images, calibrated from the images as a user would.
