@@ -33,7 +33,10 @@ std::optional<LabeledBoard> detectBoardLabeled(const cv::Mat& gray, const Target
                                                std::string* why = nullptr);
 
 struct CornerDetectorOptions {
-  double min_spacing_px = 6;   // smallest expected corner spacing in the image
+  // Smallest expected corner spacing in the image. Set it as large as the views allow:
+  // it sizes the validation rings, and on cluttered real scenes (opencv-left photos)
+  // 6 px lets ~100 X-like clutter points per frame through, 10 px ~8 (true corners: same).
+  double min_spacing_px = 6;
   double min_contrast = 12;    // grey levels between dark and bright squares
   int max_corners = 2000;      // bound on the output
   // Additions (defaults measured in bench/corner_accuracy.cpp):
