@@ -317,6 +317,32 @@ int main(int argc, char** argv) {
       v_csp.push_back(csp);
       v_ours.push_back(ours);
     }
+    // Unlabeled detection on the same photos: SB's corners stand in for the truth.
+    if (!v_sb.empty()) {
+      std::printf("\nopencv-left photos: detectCorners against SB's corners (1.5 px)\n\n"
+                  "| min_spacing_px | board corners found | spurious per photo |\n|---|---|---|\n");
+      for (double ms : {6.0, 10.0, 20.0}) {
+        long found = 0, spur = 0, total = 0;
+        int k = 0;
+        for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
+          const cv::Mat g = cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
+                                       cv::IMREAD_GRAYSCALE);
+          if (g.empty() || k >= static_cast<int>(v_sb.size())) continue;
+          CornerDetectorOptions o;
+          o.min_spacing_px = ms;
+          const std::vector<Corner> c = detectCorners(g, o);
+          const auto& sb = v_sb[k++];
+          total += sb.size();
+          for (const Corner& q : c) {
+            bool on_board = false;
+            for (const auto& p : sb) on_board |= std::hypot(p.x - q.uv.x(), p.y - q.uv.y()) < 1.5;
+            found += on_board;
+            spur += !on_board;
+          }
+        }
+        std::printf("| %.0f | %ld / %ld | %.1f |\n", ms, found, total, double(spur) / k);
+      }
+    }
     if (!v_sb.empty()) {
       std::printf("\nopencv-left photos (%zu views, 9x6): cv::calibrateCamera reprojection RMS "
                   "with each detector's corners\n\n| corners | RMS px |\n|---|---|\n",
