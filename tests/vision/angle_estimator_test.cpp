@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <random>
 
+#include "gonio/vision/axis_calibration.h"
 #include "synthetic.h"
 
 using namespace gonio::vision;
@@ -223,4 +224,36 @@ TEST(AngleEstimator, OptionsAreValidated) {
   o = {};
   o.min_points = 1;
   EXPECT_FALSE(o.validate().empty());
+}
+
+TEST(AngleEstimator, CalibratedFromNoisyPointsFrom0p1To4Px) {
+  // Calibrate from noisy points, measure noisy points: every ok angle lies
+  // within 5 reported sigma (sigma includes the calibration's uncertainty).
+  const Scene s = gonio::test::dongScene();
+  for (const double sigma_px : {0.1, 1.0, 4.0}) {
+    std::mt19937_64 rng(static_cast<uint64_t>(sigma_px * 10) + 11);
+    std::vector<LabeledView> views;
+    for (double deg : {0, 9, 18, 27, 36, 45, 54, 63, 72, 81, 88})
+      views.push_back(gonio::test::noisyView(s.truth, deg * kDeg, sigma_px, rng, "c"));
+    AxisCalibrationOptions co;
+    co.intrinsics = s.truth.camera;
+    const AxisCalibrationResult cal = calibrateAxis(s.truth.target, views, 640, 480, co);
+    ASSERT_TRUE(cal.ok) << cal.error;
+    AngleEstimatorOptions o;
+    o.max_rms_px = 1.5 + 3 * sigma_px;
+    o.outlier_px = 3 + 4 * sigma_px;
+    o.max_sigma_deg = 5;
+    const AngleEstimator est(cal.calibration, o);
+    int ok = 0;
+    const int n = 60;
+    for (int k = 0; k < n; ++k) {
+      const double th = (2 + 86.0 * k / n) * kDeg;
+      const AngleResult r = est.estimate(observe(s.truth, th, sigma_px, rng));
+      if (!r.ok()) continue;
+      ++ok;
+      EXPECT_LT(std::abs(wrapAngle(r.theta_rad - th)), 5 * r.sigma_rad)
+          << "sigma " << sigma_px << " px, theta " << th / kDeg;
+    }
+    EXPECT_GE(ok, sigma_px <= 1 ? n : n / 2) << "sigma " << sigma_px << " px";
+  }
 }

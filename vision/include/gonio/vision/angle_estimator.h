@@ -30,7 +30,9 @@ struct AngleEstimatorOptions {
   int min_points = 6;                // matched points needed for an answer
   double max_rms_px = 1.5;           // residual RMS limit after refinement
   double max_sigma_deg = 0.05;       // sigma_theta limit
-  double eligibility_ratio = 3.0;    // d_max / d_min limit; <= 0 disables
+  // d_max / d_min limit; <= 0 disables. Dong uses 1.5; 6 is where our detector
+  // and estimator stop holding 0.005 deg (bench/eligibility.cpp, bench/README.md).
+  double eligibility_ratio = 6.0;
   double ambiguity_ratio = 0.7;      // second peak / first peak above this -> ambiguous
   double outlier_px = 3.0;           // matched points farther than this after LM are dropped
   // Of the image points inside the predicted board outline, at least this
