@@ -82,6 +82,10 @@ Result<std::string> readWholeFile(const std::string& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return Error{path + ": no such file"};
   if (fs::is_directory(path, ec)) return Error{path + ": is a directory, expected a file"};
+  const auto size = fs::file_size(path, ec);
+  if (!ec && size > kMaxInputFileBytes)
+    return Error{path + ": too large (" + std::to_string(size >> 20) + " MiB; the limit is " +
+                 std::to_string(kMaxInputFileBytes >> 20) + " MiB)"};
   std::ifstream in(path, std::ios::binary);
   if (!in) return Error{path + ": cannot open: " + errnoText()};
   std::ostringstream ss;

@@ -643,6 +643,7 @@ int runGonio(int argc, char** argv) {
   si->add_option("--point-noise", sa.o.point_noise_px, "noise on the points CSVs, pixels");
   si->add_option("--spurious", sa.o.spurious_points, "spurious points per frame in test_points.csv");
   si->add_flag("--points-only", sa.o.points_only, "write the CSVs, truth and target only (no images)");
+  si->add_flag("--overwrite", sa.o.overwrite, "replace the frames of an earlier run in --out");
   addQuiet(si);
 
   std::string truth_path, angles_path;

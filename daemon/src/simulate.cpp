@@ -106,6 +106,15 @@ Status simulate(const SimulateOptions& o, const ProgressFn& progress) {
 
   const fs::path dir(o.out_dir);
   std::error_code ec;
+  std::vector<fs::path> stale;
+  for (const char* sub : {"calib", "test"})
+    if (fs::is_directory(dir / sub, ec))
+      for (const auto& e : fs::directory_iterator(dir / sub, ec))
+        if (e.path().extension() == ".png") stale.push_back(e.path());
+  if (!stale.empty() && !o.overwrite)
+    return Error{o.out_dir + ": already holds simulated frames (" + stale[0].string() +
+                 ", ...); use --overwrite or another folder"};
+  for (const auto& p : stale) fs::remove(p, ec);
   for (const fs::path& d : {dir, dir / "calib", dir / "test"}) {
     fs::create_directories(d, ec);
     if (ec) return Error{d.string() + ": cannot create folder: " + ec.message()};

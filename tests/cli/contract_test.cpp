@@ -481,6 +481,19 @@ TEST_F(BadInput, BadImageSizeIsAUsageError) {
   expectCleanFailure(r, 2, "--image-size", d / "intr.yaml");
 }
 
+TEST(Contract, SimulateRefusesToMixWithAnEarlierRun) {
+  TempDir d;
+  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "4", "--frames", "2", "-q"}));
+  const auto again = gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "3", "--frames", "1", "-q"});
+  expectCleanFailure(again, 1, "sim", "");
+  EXPECT_CONTAINS(again.err, "--overwrite");
+  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "3", "--frames", "1",
+                          "--overwrite", "-q"}));
+  EXPECT_TRUE(fs::exists(d / "sim/calib/c002.png"));
+  EXPECT_FALSE(fs::exists(d / "sim/calib/c003.png"));
+  EXPECT_FALSE(fs::exists(d / "sim/test/t001.png"));
+}
+
 TEST_F(BadInput, UnknownPlacementIsAUsageError) {
   const auto r = gonio(d, {"simulate", "--out", "s2", "--placement", "sideways"});
   expectCleanFailure(r, 2, "sideways", "");

@@ -14,7 +14,11 @@ namespace gonio::app {
 // message names `path`.
 Status writeFileAtomically(const std::string& path, const std::string& contents);
 
-// Whole file as a string; error names `path` (missing, unreadable, a directory).
+// Input files are read whole; this bounds the memory one may take.
+constexpr unsigned long long kMaxInputFileBytes = 1ull << 30;  // 1 GiB
+
+// Whole file as a string; error names `path` (missing, unreadable, a directory,
+// larger than kMaxInputFileBytes).
 Result<std::string> readWholeFile(const std::string& path);
 
 }  // namespace gonio::app

@@ -36,6 +36,9 @@ struct SimulateOptions {
   int width = 640, height = 480;
   unsigned long long seed = 1;
   bool points_only = false;              // CSVs, truth and target only; no images
+  // A folder that already holds frames (calib/*.png, test/*.png) is refused,
+  // so a smaller run cannot leave stale frames behind; `overwrite` removes them.
+  bool overwrite = false;
   double point_noise_px = 0.1;           // sigma of the noise on the CSV points
   int spurious_points = 3;               // per test frame in test_points.csv
   std::string validate() const;
