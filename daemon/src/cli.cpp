@@ -264,8 +264,7 @@ std::optional<Failure> cmdIntrinsics(const IntrinsicsArgs& a, Console& console) 
     w = in->width;
     h = in->height;
   }
-  console.progress("calibrate: bundle adjustment over", static_cast<int>(in->views.size()),
-                   static_cast<int>(in->views.size()), "views");
+  console.info("calibrate: bundle adjustment over " + std::to_string(in->views.size()) + " views");
   const auto res = vision::calibrateIntrinsics(target.value(), in->views, w, h, opts);
   if (!res.ok) return input(a.src.name() + ": intrinsic calibration failed: " + res.error);
   for (const auto& wmsg : res.warnings) console.warn(wmsg);
@@ -335,8 +334,7 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
     h = in->height;
   }
   if (const std::string why = opts.validate(); !why.empty()) return usage(why);
-  console.progress("calibrate: axis bundle adjustment over", static_cast<int>(in->views.size()),
-                   static_cast<int>(in->views.size()), "views");
+  console.info("calibrate: axis bundle adjustment over " + std::to_string(in->views.size()) + " views");
   const auto res = vision::calibrateAxis(target.value(), in->views, w, h, opts);
   if (!res.ok) return input(a.src.name() + ": axis calibration failed: " + res.error);
   // A detector numbers the corners from either end; renumbering is routine.
