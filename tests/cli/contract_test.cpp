@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli_util.h"
+#include "gonio/app/calibration_file.h"
 #include "gonio/app/csv_files.h"
 
 namespace gonio::app {
@@ -269,6 +270,25 @@ TEST(Contract, FrameWithoutBoardIsSkippedWithAWarningOrAnErrorWhenStrict) {
                           "--image-size", "640x480", "--strict", "--out", "strict.yaml"});
   expectCleanFailure(strict, 1, "thin.csv", d / "strict.yaml");
   EXPECT_CONTAINS(strict.err, "c003");
+}
+
+TEST(Contract, ImageWithoutBoardIsSkippedWithAWarningOrAnErrorWhenStrict) {
+  TempDir d;
+  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "6", "--frames", "1", "-q"}));
+  cv::imwrite(d / "sim/calib/c003b.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(110)));
+  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images", "sim/calib",
+                           "--out", "axis.yaml"});
+  ASSERT_RUN_OK(r);
+  EXPECT_CONTAINS(r.err, "gonio: warning: sim/calib/c003b.png: no board found");
+  auto cal = readAxisCalibrationFile(d / "axis.yaml");
+  ASSERT_TRUE(cal.ok()) << cal.error();
+  EXPECT_EQ(cal->provenance.frames.size(), 6u);  // c003b not among them
+  const auto strict = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images", "sim/calib",
+                                "--strict", "--out", "strict.yaml"});
+  expectCleanFailure(strict, 1, "sim/calib/c003b.png", d / "strict.yaml");
+  const auto intr = gonio(d, {"calibrate", "intrinsics", "--target", "sim/target.yaml", "--images",
+                              "sim/calib", "--strict", "--out", "intr.yaml"});
+  expectCleanFailure(intr, 1, "sim/calib/c003b.png", d / "intr.yaml");
 }
 
 TEST(Contract, ReferenceFrameWithoutBoardIsAnError) {
