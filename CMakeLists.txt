@@ -32,6 +32,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_subdirectory(vision)
+add_subdirectory(drivers)
 add_subdirectory(daemon)
 
 if(BUILD_TESTING)

@@ -24,3 +24,10 @@ foreach(src ${GONIO_CLI_TESTS})
   gonio_add_test(cli_${n} SOURCES ${src} LIBS gonio::vision gonio::app opencv_imgcodecs)
   add_dependencies(cli_${n} gonio)
 endforeach()
+
+# Driver and daemon tests: each area owns its CMakeLists.txt.
+foreach(sub camera can modbus daemon)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()

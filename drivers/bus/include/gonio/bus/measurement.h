@@ -1,0 +1,39 @@
+// What the measure loop hands to every publisher (CAN, Modbus, logs): one
+// axis' latest answer with its timestamps. Plain data, no vision types, so
+// drivers/bus knows nothing of cameras or vision (ARCHITECTURE.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace gonio::bus {
+
+// Status bits, the same on every bus (config/gonio.dbc, config/modbus-map.md).
+// kOk is set only when angle_deg is a valid, fresh measurement.
+enum StatusBit : std::uint16_t {
+  kStatusOk = 1u << 0,                  // angle valid and fresh
+  kStatusNoTarget = 1u << 1,            // no board / too few corners in the frame
+  kStatusIneligible = 1u << 2,          // view too oblique (Dong sec. 5.B.1)
+  kStatusCalibrationMissing = 1u << 3,  // no valid calibration loaded
+  kStatusCameraFault = 1u << 4,         // camera stopped, errored or disconnected
+  kStatusStale = 1u << 5,               // no fresh measurement within the stale timeout
+  kStatusUncertain = 1u << 6,           // sigma, residual or ambiguity gate refused the angle
+  kStatusDisabled = 1u << 7,            // measurement disabled by command
+};
+
+struct Measurement {
+  int axis = 0;                  // index of the axis in the config (0-based)
+  std::uint64_t sequence = 0;    // camera frame sequence number
+  std::uint32_t counter = 0;     // published-measurement counter (wraps; monotone mod 2^32)
+  std::int64_t t_capture_mono_ns = 0;  // CLOCK_MONOTONIC at frame capture
+  std::int64_t t_capture_wall_ns = 0;  // CLOCK_REALTIME at frame capture
+  std::int64_t t_result_mono_ns = 0;   // CLOCK_MONOTONIC when the result was ready
+  bool valid = false;            // angle_deg/rate_deg_s meaningful (== status & kStatusOk)
+  double angle_deg = 0;          // tare and direction applied, (-180, 180]
+  double rate_deg_s = 0;         // filtered angular rate
+  double sigma_deg = 0;          // 1-sigma of angle_deg
+  std::uint16_t points = 0;      // corners used
+  std::uint16_t status = 0;      // StatusBit mask
+};
+
+}  // namespace gonio::bus
