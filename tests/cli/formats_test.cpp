@@ -84,6 +84,13 @@ INSTANTIATE_TEST_SUITE_P(
                       BadTarget{"- 1\n- 2\n", "expected a map"},
                       BadTarget{"", "empty target file"}));
 
+TEST(TargetFile, ShippedTargetsParse) {
+  for (const auto& e : std::filesystem::directory_iterator(std::string(GONIO_SOURCE_DIR) + "/config/targets")) {
+    auto r = readTargetFile(e.path().string());
+    EXPECT_TRUE(r.ok()) << r.error();
+  }
+}
+
 TEST(TargetFile, MissingFileIsNamed) {
   auto r = readTargetFile("/nonexistent/target.yaml");
   ASSERT_FALSE(r.ok());
