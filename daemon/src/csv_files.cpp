@@ -44,6 +44,8 @@ Result<std::vector<CsvLine>> csvLines(const std::string& path) {
   auto text = readWholeFile(path);
   if (!text) return Error{text.error()};
   std::vector<CsvLine> out;
+  // A UTF-8 byte-order mark (spreadsheets write one) is not part of the header.
+  if (text->rfind("\xEF\xBB\xBF", 0) == 0) text->erase(0, 3);
   std::istringstream in(text.value());
   std::string line;
   int n = 0;

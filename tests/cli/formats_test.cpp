@@ -297,6 +297,13 @@ TEST(PointsCsv, RoundTripsInOrderOfFirstAppearance) {
   EXPECT_EQ(q->at(1).uv, r->at(1).uv);
 }
 
+TEST(PointsCsv, AcceptsAByteOrderMark) {
+  TempDir dir;
+  spit(dir / "p.csv", "\xEF\xBB\xBF" "frame,u,v,id\nf,1,2,\n");
+  auto r = readPointsCsv(dir / "p.csv");
+  ASSERT_TRUE(r.ok()) << r.error();
+}
+
 TEST(PointsCsv, ExtraColumnsAreIgnored) {
   TempDir dir;
   spit(dir / "p.csv", "frame,u,v,id,strength\nf,1,2,,40.5\n");
