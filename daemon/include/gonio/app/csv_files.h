@@ -1,6 +1,7 @@
 // The CSV files of the command line. Plain comma-separated values, no quoting
 // (frame names must not contain commas, quotes or line breaks), surrounding
-// blanks trimmed, CRLF accepted, blank lines skipped. Errors name file:line.
+// blanks trimmed, CRLF and a UTF-8 byte-order mark accepted, blank lines
+// skipped. Errors name file:line.
 //
 // Points CSV   header `frame,u,v,id` (these four first, in this order; further
 //              columns are allowed and ignored, so a detector may add e.g.
