@@ -4,7 +4,10 @@
 set -eu
 
 PACKAGES="cmake ninja-build g++ pkg-config libopencv-dev libceres-dev libeigen3-dev \
-libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev"
+libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev \
+libmodbus-dev libsystemd-dev can-utils mbpoll socat python3 python3-pip"
+# Test peers from PyPI (decode CAN logs with the shipped DBC, poll the Modbus server).
+PY_PACKAGES="cantools pymodbus pyserial"
 
 missing=""
 for p in $PACKAGES; do
@@ -13,8 +16,17 @@ for p in $PACKAGES; do
   fi
 done
 
+install_python() {
+  if python3 -c "import cantools, pymodbus, serial" 2>/dev/null; then return 0; fi
+  echo "install-deps: installing from PyPI: $PY_PACKAGES"
+  # shellcheck disable=SC2086
+  python3 -m pip install --quiet $PY_PACKAGES 2>/dev/null ||
+    python3 -m pip install --quiet --break-system-packages $PY_PACKAGES
+}
+
 if [ -z "$missing" ]; then
   echo "install-deps: all build dependencies are installed"
+  install_python
   exit 0
 fi
 
@@ -39,3 +51,4 @@ if ! $SUDO apt-get install -y --no-install-recommends $missing; then
   # shellcheck disable=SC2086
   $SUDO apt-get install -y --no-install-recommends $missing
 fi
+install_python
