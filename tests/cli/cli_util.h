@@ -89,8 +89,9 @@ inline std::string gonioBinary() { return std::string(GONIO_BINARY_DIR) + "/bin/
 // Runs `gonio args...` in `dir`.
 inline RunResult runGonio(const TempDir& dir, const std::vector<std::string>& args) {
   static int n = 0;
-  const std::string out = dir / (".stdout" + std::to_string(n));
-  const std::string err = dir / (".stderr" + std::to_string(n));
+  // Built piecewise: GCC 12 gives a -Wrestrict false positive on "literal" + string.
+  const std::string out = dir / std::string(".stdout").append(std::to_string(n));
+  const std::string err = dir / std::string(".stderr").append(std::to_string(n));
   ++n;
   std::string cmd = "cd " + quote(dir.path()) + " && " + quote(gonioBinary());
   for (const auto& a : args) cmd += " " + quote(a);

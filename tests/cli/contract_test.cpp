@@ -1,6 +1,10 @@
 // The `gonio` command-line contract, end to end through the real binary:
 // simulate -> calibrate -> measure -> report, compared with the truth, and
 // every bad input: one error line naming the file, non-zero exit, no output.
+// GCC 12 reports a false -Wrestrict inside std::string concatenation
+// (GCC bug 105329); nothing here overlaps.
+#pragma GCC diagnostic ignored "-Wrestrict"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -39,9 +43,11 @@ void expectCleanFailure(const RunResult& r, int code, const std::string& file,
   if (!out_path.empty()) {
     EXPECT_FALSE(fs::exists(out_path)) << out_path << " was written";
     const fs::path dir = fs::path(out_path).parent_path();
-    if (fs::is_directory(dir))
-      for (const auto& e : fs::directory_iterator(dir))
+    if (fs::is_directory(dir)) {
+      for (const auto& e : fs::directory_iterator(dir)) {
         EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+      }
+    }
   }
 }
 
@@ -210,8 +216,9 @@ TEST(Contract, ImagePipelineEdgeOnWithDistortion) {
     const auto& t = truth->at(i);
     const auto& a = angles->at(i);
     ASSERT_EQ(t.frame, a.frame);
-    if (std::abs(t.angle_deg) <= 60 && !t.occluded.value_or(false))
+    if (std::abs(t.angle_deg) <= 60 && !t.occluded.value_or(false)) {
       EXPECT_EQ(a.status, "ok") << t.frame << " at " << t.angle_deg << " deg";
+    }
   }
 }
 
