@@ -224,6 +224,46 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
   return res;
 }
 
+// Ratio of the longest to the shortest grid edge between matched neighbours
+// (Dong 2015, sec. 5.B.1: d_max / d_min).
+double AngleEstimator::gridRatio(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const {
+  const int n_targets = static_cast<int>(P_w0_.size());
+  std::vector<int> where(n_targets, -1);
+  for (size_t j = 0; j < uv.size(); ++j)
+    if (r.match[j] >= 0) where[r.match[j]] = static_cast<int>(j);
+  const int cols = calib_.target.cols;
+  double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
+  for (int t = 0; t < n_targets; ++t) {
+    if (where[t] < 0) continue;
+    const int c = t % cols;
+    for (int nb : {c + 1 < cols ? t + 1 : -1, t + cols < n_targets ? t + cols : -1}) {
+      if (nb < 0 || where[nb] < 0) continue;
+      const double d = (uv[where[t]] - uv[where[nb]]).norm();
+      dmin = std::min(dmin, d);
+      dmax = std::max(dmax, d);
+    }
+  }
+  return dmax > 0 ? dmax / dmin : 0;
+}
+
+AngleResult AngleEstimator::gate(AngleResult r, const std::vector<Eigen::Vector2d>& uv) const {
+  if (r.status != AngleStatus::kOk && r.status != AngleStatus::kNoPoints) return r;
+  if (r.points < options_.min_points) {
+    r.status = r.points == 0 ? AngleStatus::kNoPoints : AngleStatus::kTooFewPoints;
+    return r;
+  }
+  r.d_ratio = gridRatio(r, uv);
+  if (options_.eligibility_ratio > 0 && r.d_ratio > options_.eligibility_ratio)
+    r.status = AngleStatus::kIneligible;
+  else if (r.rms_px > options_.max_rms_px)
+    r.status = AngleStatus::kResidual;
+  else if (r.sigma_rad > options_.max_sigma_deg * kDeg)
+    r.status = AngleStatus::kUncertain;
+  else
+    r.status = AngleStatus::kOk;
+  return r;
+}
+
 AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) const {
   AngleResult out;
   out.match.assign(uv.size(), -1);
@@ -416,29 +456,11 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
         continue;
       }
     }
-    // Eligibility (Dong 2015, sec. 5.B.1): ratio of the longest to the shortest
-    // grid edge between matched neighbours.
-    {
-      std::vector<int> where(n_targets, -1);
-      for (size_t j = 0; j < uv.size(); ++j)
-        if (out.match[j] >= 0) where[out.match[j]] = static_cast<int>(j);
-      const int cols = calib_.target.cols;
-      double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
-      for (int t = 0; t < n_targets; ++t) {
-        if (where[t] < 0) continue;
-        const int c = t % cols;
-        for (int nb : {c + 1 < cols ? t + 1 : -1, t + cols < n_targets ? t + cols : -1}) {
-          if (nb < 0 || where[nb] < 0) continue;
-          const double d = (uv[where[t]] - uv[where[nb]]).norm();
-          dmin = std::min(dmin, d);
-          dmax = std::max(dmax, d);
-        }
-      }
-      out.d_ratio = dmax > 0 ? dmax / dmin : 0;
-      if (options_.eligibility_ratio > 0 && out.d_ratio > options_.eligibility_ratio) {
-        out.status = AngleStatus::kIneligible;
-        return out;  // definitive: a property of the view
-      }
+    // Eligibility (Dong 2015, sec. 5.B.1).
+    out.d_ratio = gridRatio(out, uv);
+    if (options_.eligibility_ratio > 0 && out.d_ratio > options_.eligibility_ratio) {
+      out.status = AngleStatus::kIneligible;
+      return out;  // definitive: a property of the view
     }
     if (out.rms_px > options_.max_rms_px) {
       out.status = AngleStatus::kResidual;

@@ -66,6 +66,10 @@ class AngleEstimator {
   // Refinement only, from labeled points (tracking: ids known from prediction).
   AngleResult refine(const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& ids,
                      double theta0_rad) const;
+  // The per-answer gates (min points, eligibility, residual, sigma) applied to
+  // a refinement result `r` of the image points `uv` (r.match indexes uv);
+  // sets r.status and r.d_ratio. estimate() applies them too.
+  AngleResult gate(AngleResult r, const std::vector<Eigen::Vector2d>& uv) const;
   // Predicted pixel positions of every target point at theta.
   std::vector<Eigen::Vector2d> predict(double theta_rad) const;
 
@@ -90,7 +94,7 @@ class AngleEstimator {
   // the calibration carries no covariance).
   std::vector<double> sigma_cal_grid_;
   double sigmaCal(double theta) const;
-  AngleResult finish(AngleResult r, const std::vector<Eigen::Vector2d>& uv) const;
+  double gridRatio(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const;
 };
 
 }  // namespace gonio::vision
