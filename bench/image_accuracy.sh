@@ -44,7 +44,12 @@ for c in "${configs[@]}"; do
   "$gonio" simulate --out "$d" --placement "$placement" --calibration-frames "$calib_frames" \
     --frames "$frames" --occluded-fraction 0.4 --blur "$blur" --noise "$noise" \
     --exposure-jitter "$exposure" --distortion "$distortion" --size "$size" --seed "$seed" --quiet
-  "$gonio" calibrate axis --target "$d/target.yaml" --images "$d/calib" --out "$d/axis.yaml" \
+  # A board in the plane of rotation shows one plane orientation in every view,
+  # so its intrinsics cannot come from the sequence (calibrate axis refuses):
+  # there the true intrinsics stand in for a separate `calibrate intrinsics`.
+  intr=()
+  [[ "$placement" == in-plane ]] && intr=(--intrinsics "$d/truth_axis.yaml")
+  "$gonio" calibrate axis --target "$d/target.yaml" --images "$d/calib" "${intr[@]}" --out "$d/axis.yaml" \
     --quiet 2>"$d/calibrate.log" || { echo "calibration failed: $(cat "$d/calibrate.log")" >&2; continue; }
   "$gonio" measure --calibration "$d/axis.yaml" --images "$d/test" --out "$d/angles.csv" --quiet
   "$gonio" report --truth "$d/truth.csv" "$d/angles.csv" > "$d/report.txt"

@@ -187,3 +187,13 @@ TEST(AxisCalibration, RejectsBadInputWithAReason) {
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.error.find("images"), std::string::npos);
 }
+
+TEST(AxisCalibration, RefusesToEstimateIntrinsicsFromAnInPlaneSequence) {
+  // Every view has the same plane orientation: focal length and distance
+  // cannot be told apart, so Dong's "intrinsics from the sequence" is refused.
+  const Scene s = gonio::test::inPlaneScene();
+  const auto views = sequence(s, {0, 40, 90, 150, -120, -60}, 0.1, 4);
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, {});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("give calibrated intrinsics"), std::string::npos) << r.error;
+}

@@ -174,6 +174,12 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     if (!ir.ok)
       return fail("the intrinsics cannot be estimated from this rotation sequence (" + ir.error +
                   "); give calibrated intrinsics");
+    for (int k = 0; k < 4; ++k)
+      if (!std::isfinite(ir.stddev[k]))
+        return fail(
+            "the intrinsics cannot be estimated from this rotation sequence (the views do not "
+            "determine the focal length and principal point: the target plane has the same "
+            "orientation in every view, or nearly); give calibrated intrinsics");
     cam = ir.camera;
     for (const std::string& w : ir.warnings)
       res.warnings.push_back("intrinsics from the rotation sequence: " + w);
