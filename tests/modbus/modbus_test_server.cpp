@@ -1,0 +1,169 @@
+// A ModbusServer driven from stdin, for the client-side tests (pymodbus,
+// mbpoll, RTU over socat). Prints "listening <port|device>" when serving,
+// then one line per stdin command and "command <axis> <kind> <value>" for
+// every command a client writes.
+//
+// stdin, one per line:
+//   update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID   -> "ok"
+//   settings AXIS OFFSET DIRECTION ENABLED                         -> "ok"
+//   stats     -> "stats accepted=.. refused=.. dropped=.. requests=.. exceptions=.. commands=.."
+//   quit (or end of input)
+// --changing HZ adds a thread publishing a sine on every axis at HZ.
+#include <poll.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "gonio/bus/modbus/modbus_server.h"
+
+namespace gm = gonio::bus::modbus;
+
+namespace {
+
+std::int64_t nowNs(clockid_t clock) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+int usage(const char* why) {
+  std::fprintf(stderr,
+               "modbus_test_server: %s\n"
+               "usage: modbus_test_server [--transport tcp|rtu] [--port N] [--device PATH]\n"
+               "  [--baud N] [--parity N|E|O] [--unit-id N] [--axes N] [--word-order ABCD|CDAB]\n"
+               "  [--stale-ms N] [--max-clients N] [--changing HZ]\n",
+               why);
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gm::ModbusServerConfig cfg;
+  cfg.tcp_port = 0;
+  double changing_hz = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (i + 1 >= argc) return usage(("missing value after " + a).c_str());
+    const std::string v = argv[++i];
+    if (a == "--transport") cfg.transport = v;
+    else if (a == "--port") cfg.tcp_port = std::stoi(v);
+    else if (a == "--device") cfg.rtu_device = v;
+    else if (a == "--baud") cfg.rtu_baud = std::stoi(v);
+    else if (a == "--parity") cfg.rtu_parity = v.empty() ? '?' : v[0];
+    else if (a == "--unit-id") cfg.unit_id = std::stoi(v);
+    else if (a == "--axes") cfg.num_axes = std::stoi(v);
+    else if (a == "--word-order") cfg.word_order = v;
+    else if (a == "--stale-ms") cfg.stale_timeout_ms = std::stoi(v);
+    else if (a == "--max-clients") cfg.max_clients = std::stoi(v);
+    else if (a == "--changing") changing_hz = std::stod(v);
+    else return usage(("unknown option " + a).c_str());
+  }
+  gm::ModbusServer server(cfg);
+  if (!server.start()) {
+    std::fprintf(stderr, "modbus_test_server: %s\n", server.error().c_str());
+    return 1;
+  }
+  if (cfg.transport == "tcp") std::printf("listening %d\n", server.boundPort());
+  else std::printf("listening %s\n", cfg.rtu_device.c_str());
+  std::fflush(stdout);
+
+  std::atomic<bool> done{false};
+  std::thread changer;
+  if (changing_hz > 0) {
+    changer = std::thread([&] {
+      const auto period = std::chrono::duration<double>(1.0 / changing_hz);
+      for (std::uint32_t k = 1; !done.load(); ++k) {
+        for (int axis = 0; axis < cfg.num_axes; ++axis) {
+          gonio::bus::Measurement m;
+          m.axis = axis;
+          m.sequence = k;
+          m.counter = k;
+          m.t_capture_mono_ns = nowNs(CLOCK_MONOTONIC);
+          m.t_capture_wall_ns = nowNs(CLOCK_REALTIME);
+          m.t_result_mono_ns = m.t_capture_mono_ns;
+          m.angle_deg = 30.0 * std::sin(0.01 * k) + axis;
+          m.rate_deg_s = 30.0 * 0.01 * changing_hz * std::cos(0.01 * k);
+          m.sigma_deg = 0.002;
+          m.points = 48;
+          m.valid = true;
+          m.status = gonio::bus::kStatusOk;
+          server.update(m);
+        }
+        std::this_thread::sleep_for(period);
+      }
+    });
+  }
+
+  std::string pending;
+  bool quit = false;
+  while (!quit) {
+    pollfd p[2] = {{0, POLLIN, 0}, {server.commandFd(), POLLIN, 0}};
+    if (::poll(p, 2, -1) < 0) break;
+    if (p[1].revents & POLLIN) {
+      for (const gm::ModbusCommand& c : server.takeCommands())
+        std::printf("command %d %s %g\n", c.axis, gm::toString(c.kind).c_str(), c.value);
+      std::fflush(stdout);
+    }
+    if (!(p[0].revents & (POLLIN | POLLHUP))) continue;
+    char buf[4096];
+    const ssize_t n = ::read(0, buf, sizeof buf);
+    if (n <= 0) break;
+    pending.append(buf, static_cast<std::size_t>(n));
+    std::size_t eol;
+    while ((eol = pending.find('\n')) != std::string::npos) {
+      std::istringstream line(pending.substr(0, eol));
+      pending.erase(0, eol + 1);
+      std::string verb;
+      line >> verb;
+      if (verb == "update") {
+        gonio::bus::Measurement m;
+        int valid = 0;
+        line >> m.axis >> m.sequence >> m.counter >> m.angle_deg >> m.rate_deg_s >> m.sigma_deg >>
+            m.points >> m.status >> valid;
+        m.valid = valid != 0;
+        m.t_capture_mono_ns = nowNs(CLOCK_MONOTONIC);
+        m.t_capture_wall_ns = nowNs(CLOCK_REALTIME);
+        m.t_result_mono_ns = m.t_capture_mono_ns;
+        if (!line) std::printf("error: update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID\n");
+        else server.update(m), std::printf("ok\n");
+      } else if (verb == "settings") {
+        int axis = 0, enabled = 1;
+        gm::AxisSettings s;
+        line >> axis >> s.tare_offset_deg >> s.direction >> enabled;
+        s.enabled = enabled != 0;
+        server.setAxisSettings(axis, s);
+        std::printf("ok\n");
+      } else if (verb == "stats") {
+        const auto s = server.stats();
+        std::printf("stats accepted=%llu refused=%llu dropped=%llu requests=%llu exceptions=%llu commands=%llu rtu_errors=%llu\n",
+                    static_cast<unsigned long long>(s.connections_accepted),
+                    static_cast<unsigned long long>(s.connections_refused),
+                    static_cast<unsigned long long>(s.clients_dropped),
+                    static_cast<unsigned long long>(s.requests),
+                    static_cast<unsigned long long>(s.exceptions),
+                    static_cast<unsigned long long>(s.commands),
+                    static_cast<unsigned long long>(s.rtu_frame_errors));
+      } else if (verb == "quit") {
+        quit = true;
+        break;
+      } else if (!verb.empty()) {
+        std::printf("error: unknown command %s\n", verb.c_str());
+      }
+      std::fflush(stdout);
+    }
+  }
+  done = true;
+  if (changer.joinable()) changer.join();
+  server.stop();
+  return 0;
+}
