@@ -30,10 +30,16 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(Ceres 2 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
 
 add_subdirectory(vision)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
+add_subdirectory(systemd)
+
+install(FILES config/goniod.yaml config/gonio.dbc DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/goniod)
+install(DIRECTORY config/calibration DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/goniod)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 if(BUILD_TESTING)
   find_package(GTest REQUIRED)

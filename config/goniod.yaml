@@ -1,0 +1,67 @@
+# goniod configuration — runs out of the box with no hardware: a synthetic
+# camera renders a rudder turning along a sine, measurements go to a candump
+# log in the working directory and to a Modbus TCP server on 127.0.0.1:1502.
+#
+#   build/bin/goniod --config config/goniod.yaml
+#   build/bin/goniod --check-config config/goniod.yaml
+#
+# Paths of inputs (calibrations, scenes, image folders, state_dir) are relative
+# to this file's folder; paths of outputs (logs) to the working directory.
+# Every key is optional unless marked required; the values shown are defaults
+# unless noted. Unknown keys are errors.
+
+# Tare (zero offset) and direction per axis, written by goniod, kept across
+# restarts. Packaged installs use /var/lib/goniod.
+state_dir: state
+
+# No fresh measurement of an axis for this long: every output says "stale".
+stale_timeout_ms: 150
+
+# One CSV line per measurement (empty: none).
+session_log: goniod-session.csv
+
+axes:
+  - name: rudder                                  # required: a-z 0-9 _ -, names the state file
+    calibration: calibration/synthetic-rudder.yaml   # required: from `gonio calibrate axis`
+    direction: 1                                  # default sign; the state file's value wins
+    tracking: true                                # predict and refine corners frame to frame
+    camera:
+      backend: synthetic                          # folder | video | synthetic
+      fps: 30
+      buffer_frames: 2
+      synthetic:
+        scene: calibration/synthetic-rudder.yaml  # the scene the renderer draws (the truth)
+        mode: grid                                # exact | grid | ring
+        grid_step_deg: 0.01
+        time_origin: start                        # start | epoch
+        render: {blur_px: 0.8, noise_grey: 1.5}
+        trajectory: {kind: sine, amplitude_deg: 20, frequency_hz: 0.1, offset_deg: 0}
+      # folder/video backends: path: DIR or FILE, loop: true, as_fast_as_possible: false
+    estimator:
+      max_sigma_deg: 0.05                         # refuse answers less sure than this
+      max_rms_px: 1.5
+      eligibility_ratio: 6                        # d_max / d_min (Dong sec. 5.B.1); 0 disables
+      min_points: 6
+    rate:
+      accel_noise_deg_s2: 2.9                     # Kalman process noise: lower = smoother rate, more lag
+    detector:
+      min_spacing_px: 6
+
+outputs:
+  can:
+    enabled: true
+    transport: log                                # log (candump file) | socketcan
+    log_path: goniod-can.log                      # replay: canplayer -I goniod-can.log
+    interface: can0                               # socketcan interface, and the name in the log
+    base_id: 0x120                                # config/gonio.dbc describes every frame
+    extended_ids: false
+    axis_stride: 0x10
+    publish_period_ms: 0                          # 0: on every measurement; else a fixed period
+    commands_enabled: true                        # tare / enable frames (see config/gonio.dbc)
+  modbus:
+    enabled: true
+    transport: tcp                                # tcp | rtu
+    address: 127.0.0.1                            # 0.0.0.0 to serve the network
+    port: 1502                                    # the Modbus standard port is 502 (needs root or CAP_NET_BIND_SERVICE)
+    word_order: ABCD                              # ABCD | CDAB; config/modbus-map.md
+    # rtu: rtu_device: /dev/ttyUSB0, rtu_baud: 19200, rtu_parity: E, unit_id: 1

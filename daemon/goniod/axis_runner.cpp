@@ -1,0 +1,218 @@
+#include "gonio/daemon/axis_runner.h"
+
+#include <time.h>
+
+#include <cmath>
+
+#include "gonio/vision/rate_filter.h"
+#include "gonio/vision/tracker.h"
+
+namespace gonio::daemon {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+std::int64_t monoNs() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
+}
+
+std::uint16_t statusBits(vision::AngleStatus s) {
+  using vision::AngleStatus;
+  switch (s) {
+    case AngleStatus::kOk: return bus::kStatusOk;
+    case AngleStatus::kNoPoints:
+    case AngleStatus::kTooFewPoints: return bus::kStatusNoTarget;
+    case AngleStatus::kIneligible: return bus::kStatusIneligible;
+    case AngleStatus::kAmbiguous:
+    case AngleStatus::kResidual:
+    case AngleStatus::kUncertain:
+    case AngleStatus::kInconsistent: return bus::kStatusUncertain;
+  }
+  return bus::kStatusUncertain;
+}
+
+}  // namespace
+
+const char* cameraStateName(CameraState s) {
+  switch (s) {
+    case CameraState::kStarting: return "starting";
+    case CameraState::kStreaming: return "streaming";
+    case CameraState::kTimeout: return "no frames";
+    case CameraState::kEnded: return "ended";
+    case CameraState::kFailed: return "failed";
+  }
+  return "?";
+}
+
+AxisRunner::AxisRunner(int index, AxisConfig config, std::unique_ptr<camera::Camera> camera, Sink sink)
+    : index_(index), config_(std::move(config)), camera_(std::move(camera)), sink_(std::move(sink)) {
+  direction_ = config_.direction;
+}
+
+AxisRunner::~AxisRunner() { stop(); }
+
+bool AxisRunner::start(std::string* why) {
+  if (!camera_->start()) {
+    if (why) *why = camera_->error();
+    camera_state_ = CameraState::kFailed;
+    std::lock_guard lock(mu_);
+    camera_error_ = camera_->error();
+    return false;
+  }
+  acq_thread_ = std::thread([this] { acquire(); });
+  meas_thread_ = std::thread([this] { measure(); });
+  return true;
+}
+
+void AxisRunner::stop() {
+  if (stop_.exchange(true)) return;
+  cv_.notify_all();
+  if (acq_thread_.joinable()) acq_thread_.join();
+  if (meas_thread_.joinable()) meas_thread_.join();
+  camera_->stop();
+}
+
+void AxisRunner::setCalibration(std::shared_ptr<const vision::AxisCalibration> c) {
+  std::lock_guard lock(mu_);
+  calibration_ = std::move(c);
+  ++calibration_generation_;
+}
+
+bool AxisRunner::hasCalibration() const {
+  std::lock_guard lock(mu_);
+  return calibration_ != nullptr;
+}
+
+void AxisRunner::setTare(double tare_deg, int direction) {
+  tare_deg_ = tare_deg;
+  direction_ = direction >= 0 ? 1 : -1;
+}
+
+void AxisRunner::setEnabled(bool e) { enabled_ = e; }
+
+std::string AxisRunner::cameraError() const {
+  std::lock_guard lock(mu_);
+  return camera_error_;
+}
+
+AxisStats AxisRunner::stats() const {
+  return {frames_.load(), dropped_.load(), measured_.load(), ok_.load(), tracked_.load(), heartbeat_.load()};
+}
+
+void AxisRunner::acquire() {
+  while (!stop_) {
+    camera::Frame f;
+    const camera::FrameStatus st = camera_->next(&f, std::chrono::milliseconds(50));
+    switch (st) {
+      case camera::FrameStatus::kOk: {
+        camera_state_ = CameraState::kStreaming;
+        ++frames_;
+        std::lock_guard lock(mu_);
+        if (queue_.size() >= kQueueDepth) {  // the bench wants the newest frame, not a backlog
+          queue_.pop_front();
+          ++dropped_;
+        }
+        queue_.push_back(std::move(f));
+        cv_.notify_one();
+        break;
+      }
+      case camera::FrameStatus::kTimeout:
+        if (camera_state_ == CameraState::kStreaming) camera_state_ = CameraState::kTimeout;
+        break;
+      case camera::FrameStatus::kEnd: {
+        camera_state_ = CameraState::kEnded;
+        {
+          std::lock_guard lock(mu_);
+          camera_error_ = "the camera source has ended";
+        }
+        // Nothing more will come; wait for stop without spinning.
+        std::unique_lock lock(mu_);
+        cv_.wait(lock, [this] { return stop_.load(); });
+        return;
+      }
+      case camera::FrameStatus::kError: {
+        camera_state_ = CameraState::kFailed;
+        std::unique_lock lock(mu_);
+        camera_error_ = camera_->error();
+        // Try again in a second (a camera that comes back is used again).
+        cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stop_.load(); });
+        break;
+      }
+    }
+  }
+}
+
+void AxisRunner::measure() {
+  std::unique_ptr<vision::AngleTracker> tracker;
+  std::uint64_t generation = ~std::uint64_t{0};
+  vision::RateFilter filter(config_.rate);
+  std::uint32_t counter = 0;
+  while (!stop_) {
+    camera::Frame f;
+    std::shared_ptr<const vision::AxisCalibration> calib;
+    {
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_ || !queue_.empty(); });
+      ++heartbeat_;
+      if (stop_) return;
+      if (queue_.empty()) continue;
+      f = std::move(queue_.front());
+      queue_.pop_front();
+      calib = calibration_;
+      if (calibration_generation_ != generation) {
+        generation = calibration_generation_;
+        tracker = calib ? std::make_unique<vision::AngleTracker>(*calib, config_.estimator, config_.tracker)
+                        : nullptr;
+        filter.reset();
+      }
+    }
+    bus::Measurement m;
+    m.axis = index_;
+    m.sequence = f.sequence;
+    m.counter = ++counter;
+    m.t_capture_mono_ns = f.t_capture_mono_ns;
+    m.t_capture_wall_ns = f.t_capture_wall_ns;
+    const int dir = direction_.load();
+    if (!tracker) {
+      m.status = bus::kStatusCalibrationMissing;
+    } else if (calib->camera.width != f.image.cols || calib->camera.height != f.image.rows) {
+      m.status = bus::kStatusCalibrationMissing;  // wrong image size: this calibration does not apply
+    } else if (!enabled_) {
+      m.status = bus::kStatusDisabled;
+    } else {
+      const double t_s = f.t_capture_mono_ns * 1e-9;
+      std::optional<double> expected;
+      if (filter.initialised()) expected = filter.angle(t_s);
+      const vision::AngleTracker::Output out =
+          config_.tracking ? tracker->process(f.image, expected)
+                           : vision::AngleTracker::Output{tracker->estimator().estimate([&] {
+                               std::vector<Eigen::Vector2d> uv;
+                               for (const auto& c : vision::detectCorners(f.image, config_.tracker.detector))
+                                 uv.push_back(c.uv);
+                               return uv;
+                             }()), false};
+      const vision::AngleResult& r = out.result;
+      m.points = static_cast<std::uint16_t>(std::clamp(r.points, 0, 65535));
+      m.status = statusBits(r.status);
+      if (r.ok()) {
+        filter.update(t_s, r.theta_rad, r.sigma_rad);
+        const double raw_deg = r.theta_rad / kDeg;
+        last_raw_deg_ = raw_deg;
+        m.valid = true;
+        m.angle_deg = vision::wrapAngle(dir * (raw_deg - tare_deg_.load()) * kDeg) / kDeg;
+        if (m.angle_deg == -180.0) m.angle_deg = 180.0;
+        m.rate_deg_s = filter.initialised() ? dir * filter.rate() / kDeg : 0.0;
+        m.sigma_deg = r.sigma_rad / kDeg;
+        ++ok_;
+        if (out.tracked) ++tracked_;
+      }
+    }
+    m.t_result_mono_ns = monoNs();
+    ++measured_;
+    sink_(m);
+  }
+}
+
+}  // namespace gonio::daemon

@@ -1,0 +1,304 @@
+#include "gonio/daemon/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include "gonio/app/calibration_file.h"
+
+#include <filesystem>
+#include <regex>
+#include <set>
+#include <sstream>
+
+namespace gonio::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+using app::Error;
+
+// A YAML mapping read key by key: every problem is recorded with its key path;
+// keys nobody asked for are errors too (a typo must not pass silently).
+class Section {
+ public:
+  Section(YAML::Node node, std::string path, std::vector<std::string>* errors)
+      : node_(std::move(node)), path_(std::move(path)), errors_(errors) {
+    if (node_ && !node_.IsMap() && !node_.IsNull()) fail("", "must be a mapping of keys");
+  }
+  ~Section() {
+    if (!node_ || !node_.IsMap()) return;
+    for (const auto& kv : node_) {
+      const std::string k = kv.first.as<std::string>();
+      if (!used_.count(k)) fail(k, "unknown key");
+    }
+  }
+  bool has(const std::string& key) {
+    used_.insert(key);
+    return node_ && node_.IsMap() && node_[key] && !node_[key].IsNull();
+  }
+  template <typename T>
+  void get(const std::string& key, T* out) {
+    if (!has(key)) return;
+    try {
+      *out = node_[key].as<T>();
+    } catch (const YAML::Exception&) {
+      fail(key, std::string("must be ") + typeName(out));
+    }
+  }
+  void get(const std::string& key, std::uint32_t* out) {
+    if (!has(key)) return;
+    try {
+      const std::string s = node_[key].as<std::string>();
+      size_t pos = 0;
+      const unsigned long v = std::stoul(s, &pos, 0);  // accepts 0x120
+      if (pos != s.size()) throw std::invalid_argument(s);
+      *out = static_cast<std::uint32_t>(v);
+    } catch (const std::exception&) {
+      fail(key, "must be a non-negative integer (decimal or 0x hex)");
+    }
+  }
+  void get(const std::string& key, std::optional<double>* out) {
+    double v = 0;
+    if (!has(key)) return;
+    get(key, &v);
+    *out = v;
+  }
+  void get(const std::string& key, std::optional<std::uint64_t>* out) {
+    std::uint64_t v = 0;
+    if (!has(key)) return;
+    get(key, &v);
+    *out = v;
+  }
+  Section child(const std::string& key) {
+    used_.insert(key);
+    return Section(node_ && node_.IsMap() ? node_[key] : YAML::Node(), join(key), errors_);
+  }
+  YAML::Node raw(const std::string& key) {
+    used_.insert(key);
+    return node_ && node_.IsMap() ? node_[key] : YAML::Node();
+  }
+  void fail(const std::string& key, const std::string& what) {
+    errors_->push_back((key.empty() ? path_ : join(key)) + ": " + what);
+  }
+  std::string join(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+ private:
+  static const char* typeName(const double*) { return "a number"; }
+  static const char* typeName(const int*) { return "an integer"; }
+  static const char* typeName(const std::uint64_t*) { return "a non-negative integer"; }
+  static const char* typeName(const bool*) { return "true or false"; }
+  static const char* typeName(const std::string*) { return "a string"; }
+  static const char* typeName(const char*) { return "one character"; }
+  static const char* typeName(const std::vector<double>*) { return "a list of numbers"; }
+
+  YAML::Node node_;
+  std::string path_;
+  std::vector<std::string>* errors_;
+  std::set<std::string> used_;
+};
+
+std::string resolve(const fs::path& base, const std::string& p) {
+  if (p.empty()) return p;
+  const fs::path q(p);
+  return (q.is_absolute() ? q : base / q).lexically_normal().string();
+}
+
+void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::string* scene) {
+  s.get("id", &c->id);
+  s.get("backend", &c->backend);
+  std::string path;
+  s.get("path", &path);
+  c->path = resolve(dir, path);
+  s.get("fps", &c->fps);
+  s.get("as_fast_as_possible", &c->as_fast_as_possible);
+  s.get("loop", &c->loop);
+  s.get("buffer_frames", &c->buffer_frames);
+  s.get("skip_unreadable_files", &c->skip_unreadable_files);
+  {
+    Section y = s.child("synthetic");
+    auto& sc = c->synthetic;
+    std::string sp;
+    y.get("scene", &sp);
+    *scene = resolve(dir, sp);
+    y.get("mode", &sc.mode);
+    y.get("time_origin", &sc.time_origin);
+    y.get("grid_step_deg", &sc.grid_step_deg);
+    y.get("cache_frames", &sc.cache_frames);
+    y.get("ring_frames", &sc.ring_frames);
+    {
+      Section r = y.child("render");
+      r.get("blur_px", &sc.render.blur_sigma_px);
+      r.get("noise_grey", &sc.render.noise_sigma_grey);
+      r.get("exposure", &sc.render.exposure);
+      r.get("supersample", &sc.render.supersample);
+    }
+    {
+      Section t = y.child("trajectory");
+      auto& tr = sc.trajectory;
+      t.get("kind", &tr.kind);
+      t.get("amplitude_deg", &tr.amplitude_deg);
+      t.get("frequency_hz", &tr.frequency_hz);
+      t.get("offset_deg", &tr.offset_deg);
+      t.get("step_angles_deg", &tr.step_angles_deg);
+      t.get("hold_s", &tr.hold_s);
+      t.get("from_deg", &tr.from_deg);
+      t.get("to_deg", &tr.to_deg);
+      t.get("rate_deg_s", &tr.rate_deg_s);
+    }
+  }
+  {
+    Section f = s.child("faults");
+    f.get("stall_at_s", &c->faults.stall_at_s);
+    f.get("stall_for_s", &c->faults.stall_for_s);
+    f.get("end_after_frames", &c->faults.end_after_frames);
+    f.get("error_after_frames", &c->faults.error_after_frames);
+  }
+}
+
+}  // namespace
+
+app::Result<DaemonConfig> loadConfig(const std::string& path) {
+  DaemonConfig cfg;
+  std::error_code ec;
+  const fs::path abs = fs::absolute(path, ec);
+  cfg.path = abs.string();
+  const fs::path dir = abs.parent_path();
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    return Error{path + ": cannot be read (missing or not readable)"};
+  } catch (const YAML::Exception& e) {
+    return Error{path + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ": " + e.msg + ")"};
+  }
+  std::vector<std::string> errors;
+  {
+    Section top(root, "", &errors);
+    std::string state_dir = cfg.state_dir;
+    top.get("state_dir", &state_dir);
+    cfg.state_dir = resolve(dir, state_dir);
+    top.get("stale_timeout_ms", &cfg.stale_timeout_ms);
+    if (cfg.stale_timeout_ms < 10 || cfg.stale_timeout_ms > 60000)
+      top.fail("stale_timeout_ms", "must be between 10 and 60000 ms");
+    top.get("session_log", &cfg.session_log);
+
+    const YAML::Node axes = top.raw("axes");
+    if (!axes || !axes.IsSequence() || axes.size() == 0) {
+      top.fail("axes", "must be a list of at least one axis");
+    } else if (axes.size() > static_cast<size_t>(bus::can::kMaxAxes)) {
+      top.fail("axes", "at most " + std::to_string(bus::can::kMaxAxes) + " axes");
+    } else {
+      std::set<std::string> names;
+      for (size_t i = 0; i < axes.size(); ++i) {
+        AxisConfig a;
+        const std::string p = "axes[" + std::to_string(i) + "]";
+        Section s(axes[i], p, &errors);
+        s.get("name", &a.name);
+        if (!std::regex_match(a.name, std::regex("[a-z0-9_-]{1,32}")))
+          s.fail("name", "must be 1-32 characters of a-z, 0-9, _ and -");
+        else if (!names.insert(a.name).second)
+          s.fail("name", "'" + a.name + "' is used by another axis");
+        std::string cal;
+        s.get("calibration", &cal);
+        if (cal.empty()) s.fail("calibration", "is required (an axis calibration file from gonio calibrate axis)");
+        a.calibration_path = resolve(dir, cal);
+        s.get("direction", &a.direction);
+        if (a.direction != 1 && a.direction != -1) s.fail("direction", "must be 1 or -1");
+        s.get("tracking", &a.tracking);
+        readCamera(s.child("camera"), dir, &a.camera, &a.scene_path);
+        if (a.camera.backend == "synthetic") {
+          // The synthetic camera renders the scene an axis calibration file
+          // describes (the truth); load it now so validation sees it.
+          if (a.scene_path.empty()) {
+            errors.push_back(p + ".camera.synthetic.scene: is required for the synthetic camera (an axis calibration file describing the scene)");
+          } else if (auto f = app::readAxisCalibrationFile(a.scene_path); !f) {
+            errors.push_back(p + ".camera.synthetic.scene: " + f.error());
+          } else {
+            a.camera.synthetic.camera = f->camera;
+            a.camera.synthetic.target = f->target;
+            a.camera.synthetic.axis = f->axis;
+          }
+        }
+        if (const std::string why = a.camera.validate(); !why.empty() &&
+            !(a.camera.backend == "synthetic" && a.scene_path.empty()))
+          errors.push_back(p + ".camera: " + why);
+        {
+          Section e = s.child("estimator");
+          auto& o = a.estimator;
+          e.get("min_points", &o.min_points);
+          e.get("max_rms_px", &o.max_rms_px);
+          e.get("max_sigma_deg", &o.max_sigma_deg);
+          e.get("eligibility_ratio", &o.eligibility_ratio);
+          e.get("tau_m_fraction", &o.tau_m_fraction);
+          e.get("tau_alpha_deg", &o.tau_alpha_deg);
+          if (const std::string why = o.validate(); !why.empty()) e.fail("", why);
+        }
+        {
+          Section r = s.child("rate");
+          double accel_deg = a.rate.accel_noise_rad_s2 * 180 / M_PI;
+          r.get("accel_noise_deg_s2", &accel_deg);
+          a.rate.accel_noise_rad_s2 = accel_deg * M_PI / 180;
+          if (const std::string why = a.rate.validate(); !why.empty()) r.fail("", why);
+        }
+        {
+          Section d = s.child("detector");
+          d.get("min_spacing_px", &a.tracker.detector.min_spacing_px);
+          d.get("min_contrast", &a.tracker.detector.min_contrast);
+          d.get("search_fraction", &a.tracker.search_fraction);
+          if (const std::string why = a.tracker.validate(); !why.empty()) d.fail("", why);
+        }
+        cfg.axes.push_back(std::move(a));
+      }
+    }
+
+    Section out = top.child("outputs");
+    {
+      Section c = out.child("can");
+      auto& can = cfg.can;
+      c.get("enabled", &can.enabled);
+      c.get("transport", &can.transport);
+      if (can.transport != "log" && can.transport != "socketcan")
+        c.fail("transport", "must be 'log' (candump file) or 'socketcan'");
+      c.get("log_path", &can.log_path);
+      c.get("interface", &can.interface);
+      c.get("base_id", &can.encoder.base_id);
+      c.get("extended_ids", &can.encoder.extended_ids);
+      c.get("axis_stride", &can.encoder.axis_stride);
+      c.get("publish_period_ms", &can.encoder.publish_period_ms);
+      c.get("send_rate_frame", &can.encoder.send_rate_frame);
+      c.get("send_time_frame", &can.encoder.send_time_frame);
+      c.get("commands_enabled", &can.encoder.commands_enabled);
+      can.encoder.axis_count = std::max<int>(1, static_cast<int>(cfg.axes.size()));
+      if (can.enabled)
+        if (const std::string why = can.encoder.validate(); !why.empty()) c.fail("", why);
+    }
+    {
+      Section m = out.child("modbus");
+      auto& mb = cfg.modbus;
+      m.get("enabled", &mb.enabled);
+      m.get("transport", &mb.server.transport);
+      m.get("address", &mb.server.tcp_address);
+      m.get("port", &mb.server.tcp_port);
+      m.get("max_clients", &mb.server.max_clients);
+      m.get("idle_timeout_ms", &mb.server.idle_timeout_ms);
+      m.get("rtu_device", &mb.server.rtu_device);
+      m.get("rtu_baud", &mb.server.rtu_baud);
+      m.get("rtu_parity", &mb.server.rtu_parity);
+      m.get("rtu_data_bits", &mb.server.rtu_data_bits);
+      m.get("rtu_stop_bits", &mb.server.rtu_stop_bits);
+      m.get("unit_id", &mb.server.unit_id);
+      m.get("word_order", &mb.server.word_order);
+      mb.server.num_axes = std::max<int>(1, static_cast<int>(cfg.axes.size()));
+      mb.server.stale_timeout_ms = cfg.stale_timeout_ms;
+      if (mb.enabled)
+        if (const std::string why = mb.server.validate(); !why.empty()) m.fail("", why);
+    }
+  }
+  if (!errors.empty()) {
+    std::ostringstream msg;
+    msg << path << ": " << errors.front();
+    if (errors.size() > 1) msg << " (and " << errors.size() - 1 << " more problem" << (errors.size() > 2 ? "s" : "") << ": " << errors[1] << (errors.size() > 2 ? "; ..." : "") << ")";
+    return Error{msg.str()};
+  }
+  return cfg;
+}
+
+}  // namespace gonio::daemon

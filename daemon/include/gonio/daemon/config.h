@@ -1,0 +1,58 @@
+// goniod's configuration (config/goniod.yaml documents every key). Each
+// section is a struct with defaults; loadConfig() validates everything and
+// names the file, the key and the problem. Relative paths: inputs (calibration,
+// scene, image folders, state_dir) are relative to the config file's folder;
+// outputs (logs) to the working directory.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "gonio/app/result.h"
+#include "gonio/bus/can/candump_log.h"
+#include "gonio/bus/can/encoder.h"
+#include "gonio/bus/modbus/modbus_server.h"
+#include "gonio/camera/camera_config.h"
+#include "gonio/vision/rate_filter.h"
+#include "gonio/vision/tracker.h"
+
+namespace gonio::daemon {
+
+struct AxisConfig {
+  std::string name;                 // [a-z0-9_-]+, unique; names the state file
+  std::string calibration_path;     // axis calibration (cv::FileStorage YAML)
+  camera::CameraConfig camera;
+  std::string scene_path;           // synthetic camera: the calibration file it renders (truth)
+  vision::AngleEstimatorOptions estimator;
+  vision::TrackerOptions tracker;
+  vision::RateFilterOptions rate;
+  bool tracking = true;             // false: full detection on every frame
+  int direction = 1;                // default sign (the state file's tare/direction win)
+};
+
+struct CanOutputConfig {
+  bool enabled = true;
+  std::string transport = "log";    // "log" (candump file) or "socketcan"
+  std::string log_path = "goniod-can.log";
+  std::string interface = "can0";
+  bus::can::CanEncoderConfig encoder;
+};
+
+struct ModbusOutputConfig {
+  bool enabled = true;
+  bus::modbus::ModbusServerConfig server;
+};
+
+struct DaemonConfig {
+  std::string path;                 // the file read (absolute)
+  std::string state_dir = "/var/lib/goniod";
+  int stale_timeout_ms = 150;       // no fresh measurement for this long: stale
+  std::string session_log;          // CSV of every measurement ("" = none)
+  std::vector<AxisConfig> axes;
+  CanOutputConfig can;
+  ModbusOutputConfig modbus;
+};
+
+app::Result<DaemonConfig> loadConfig(const std::string& path);
+
+}  // namespace gonio::daemon
