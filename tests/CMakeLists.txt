@@ -2,14 +2,17 @@
 # machine lacks exit 77 (reported as skipped, with the reason on stdout).
 include(GoogleTest)
 
+# PREFIX (optional) is put before every discovered test name, so that
+# `ctest -R <area>` selects an area's tests (e.g. PREFIX modbus.).
 function(gonio_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "PREFIX" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     GONIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GONIO_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES SKIP_RETURN_CODE 77)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${ARG_PREFIX}"
+                       PROPERTIES SKIP_RETURN_CODE 77)
 endfunction()
 
 file(GLOB GONIO_VISION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vision/*_test.cpp)
