@@ -468,7 +468,14 @@ struct ModbusServer::Impl {
           modbus_flush(ctx);
         }
       }
-      // rc == 0: a request for another slave (or its answer), ignored
+      if (rc == 0) {
+        // A request for another slave: libmodbus now takes the next frame as
+        // that slave's answer and drops it. Consume it here, within the
+        // response timeout, so that a silent or absent slave does not cost
+        // us the master's next request to this unit.
+        req.fill(0);
+        modbus_receive(ctx, req.data());
+      }
     }
   }
 };
