@@ -30,3 +30,17 @@ if(Python3_Interpreter_FOUND)
       $<TARGET_FILE:gonio-can-dbc>)
   set_tests_properties(can_candump_dbc_py PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
+
+# SocketCAN against a real kernel stack. Run directly it skips (77) where the
+# kernel has no CAN or no vcan0 (this host); can_socketcan_vm runs the same
+# binary in a QEMU VM with vcan0 (~4 s boot, more under load) and skips when
+# the VM cannot run.
+add_executable(can_socketcan_test socketcan_test.cpp)
+target_link_libraries(can_socketcan_test PRIVATE gonio::can GTest::gtest)
+add_test(NAME can_socketcan_host COMMAND can_socketcan_test)
+set_tests_properties(can_socketcan_host PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+set(GONIO_RUN_IN_VM "${PROJECT_SOURCE_DIR}/../shared/tools/run-in-vm.sh" CACHE FILEPATH
+  "run-in-vm.sh for tests that need a kernel with CAN")
+add_test(NAME can_socketcan_vm
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_vm.sh ${GONIO_RUN_IN_VM} $<TARGET_FILE:can_socketcan_test>)
+set_tests_properties(can_socketcan_vm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
