@@ -205,6 +205,45 @@ TEST(ModbusServer, BadRequestsGetExceptionsAndTheConnectionStays) {
   EXPECT_EQ(modbus_read_input_registers(c.ctx, 0, 2, r), 2);  // still served
 }
 
+// Random PDUs in well-formed MBAP frames: every one gets an answer for its
+// transaction (a normal response or an exception), in order, and the server
+// goes on serving.
+TEST(ModbusServer, RandomPdusAreAllAnsweredAndTheServerGoesOn) {
+  gm::ModbusServer server(tcpConfig());
+  ASSERT_TRUE(server.start()) << server.error();
+  const int fd = rawConnect(server.boundPort());
+  ASSERT_GE(fd, 0);
+  std::mt19937 rng(42);
+  const int kFunctions[] = {1, 2, 3, 4, 5, 6, 7, 8, 15, 16, 17, 20, 22, 23, 43, 0, 0x80, 0xFF};
+  int answered = 0, exceptions = 0;
+  for (int i = 0; i < 2000; ++i) {
+    std::uint8_t f[260] = {};
+    const int pdu_len = 1 + static_cast<int>(rng() % 20);
+    f[0] = static_cast<std::uint8_t>(i >> 8);
+    f[1] = static_cast<std::uint8_t>(i);
+    f[5] = static_cast<std::uint8_t>(pdu_len + 1);
+    f[6] = 1;
+    f[7] = static_cast<std::uint8_t>(kFunctions[rng() % std::size(kFunctions)]);
+    for (int k = 1; k < pdu_len; ++k) f[7 + k] = static_cast<std::uint8_t>(rng() % 4 == 0 ? rng() : rng() % 80);
+    ASSERT_EQ(::send(fd, f, 7 + pdu_len, MSG_NOSIGNAL), 7 + pdu_len);
+    std::uint8_t h[7];
+    ASSERT_EQ(::recv(fd, h, 7, MSG_WAITALL), 7) << "no answer to request " << i;
+    const int len = (h[4] << 8) | h[5];
+    std::uint8_t body[260];
+    ASSERT_EQ(::recv(fd, body, len - 1, MSG_WAITALL), len - 1);
+    EXPECT_EQ((h[0] << 8) | h[1], i & 0xFFFF);
+    ASSERT_EQ(body[0] & 0x7F, f[7] & 0x7F);
+    ++answered;
+    if (body[0] & 0x80) ++exceptions;
+  }
+  ::close(fd);
+  std::printf("%d random requests answered, %d with an exception\n", answered, exceptions);
+  EXPECT_GT(exceptions, 1000);
+  ModbusClient c(server.boundPort());
+  std::uint16_t r[2];
+  EXPECT_EQ(modbus_read_input_registers(c.ctx, 0, 2, r), 2);
+}
+
 TEST(ModbusServer, AgeGrowsAfterUpdatesStopAndTheAxisTurnsStale) {
   auto cfg = tcpConfig();
   cfg.stale_timeout_ms = 100;
@@ -414,6 +453,12 @@ TEST(ModbusServer, MisbehavingClientsNeitherStallOthersNorBlockUpdate) {
     }
     const std::uint32_t counter = gm::getU32(r + reg::kCounterU32, WordOrder::kHighFirst);
     EXPECT_GE(counter, last_counter);
+    if (counter == 0) continue;  // before the first update()
+    // One consistent measurement, never parts of two (the seqlock).
+    const auto expect = sample(0, counter);
+    EXPECT_EQ(gm::getU64(r + reg::kSequenceU64, WordOrder::kHighFirst), expect.sequence);
+    EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kHighFirst), static_cast<float>(expect.angle_deg));
+    EXPECT_EQ(gm::getF32(r + reg::kRateF32, WordOrder::kHighFirst), static_cast<float>(expect.rate_deg_s));
     last_counter = counter;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
