@@ -7,3 +7,10 @@ foreach(src ${GONIO_BENCH_SOURCES})
     target_link_libraries(${n} PRIVATE gonio::app)
   endif()
 endforeach()
+
+# Benchmarks of one area with their own CMakeLists.txt.
+foreach(sub modbus)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
