@@ -407,6 +407,12 @@ TEST(SocketCan, InterfaceDownIsReportedAndRecovered) {
   EXPECT_EQ(t->write(f), WriteResult::kOk) << t->error();
   EXPECT_EQ(t->state(), BusState::kActive);
 
+  // A bounce between two writes leaves a stale ENETDOWN on the socket: the
+  // frame must still go out, not be dropped for a probe interval.
+  ASSERT_EQ(sh("ip link set vcan0 down && ip link set vcan0 up"), 0);
+  EXPECT_EQ(t->write(f), WriteResult::kOk) << t->error();
+  EXPECT_EQ(t->state(), BusState::kActive);
+
   // The device goes away and comes back (a USB adapter re-plugged): re-open by name.
   ASSERT_EQ(sh("ip link del vcan0"), 0);
   EXPECT_EQ(t->write(f), WriteResult::kDropped);

@@ -122,19 +122,17 @@ bool SocketCanTransport::openSocket(std::string* error) {
 
   need_reopen_ = false;
   state_ = BusState::kActive;
-  ifreq ifr{};
-  std::strncpy(ifr.ifr_name, config_.interface.c_str(), IFNAMSIZ - 1);
-  if (ioctl(fd_, SIOCGIFFLAGS, &ifr) == 0) {
-    if (!(ifr.ifr_flags & IFF_UP)) {
-      state_ = BusState::kDown;
-      error_ = "interface " + config_.interface + " is down";
-    } else if (!(ifr.ifr_flags & IFF_RUNNING)) {
-      state_ = BusState::kBusOff;  // up without carrier: a CAN controller stopped or bus-off
-      error_ = "interface " + config_.interface + " has no carrier (bus-off or stopped)";
-    }
-  }
+  applyFlags(interfaceFlags());
   next_probe_ns_ = monoNs() + std::int64_t{config_.probe_interval_ms} * 1000000;
   return true;
+}
+
+SocketCanTransport::Flags SocketCanTransport::interfaceFlags() const {
+  ifreq ifr{};
+  std::strncpy(ifr.ifr_name, config_.interface.c_str(), IFNAMSIZ - 1);
+  if (fd_ < 0 || ioctl(fd_, SIOCGIFFLAGS, &ifr) != 0) return Flags::kUnknown;
+  if (!(ifr.ifr_flags & IFF_UP)) return Flags::kDown;
+  return (ifr.ifr_flags & IFF_RUNNING) ? Flags::kRunning : Flags::kNoCarrier;
 }
 
 void SocketCanTransport::enterDown(const std::string& why, bool reopen) {
@@ -165,22 +163,38 @@ void SocketCanTransport::probe(std::int64_t now_ns) {
     ++counters_.reopens;
     return;  // openSocket() set the state from the flags
   }
-  ifreq ifr{};
-  std::strncpy(ifr.ifr_name, config_.interface.c_str(), IFNAMSIZ - 1);
-  if (ioctl(fd_, SIOCGIFFLAGS, &ifr) == 0 && (ifr.ifr_flags & IFF_UP) &&
-      (ifr.ifr_flags & IFF_RUNNING)) {
-    state_ = BusState::kActive;
+  applyFlags(interfaceFlags());
+}
+
+void SocketCanTransport::applyFlags(Flags flags) {
+  switch (flags) {
+    case Flags::kUnknown: break;
+    case Flags::kDown:
+      state_ = BusState::kDown;
+      error_ = "interface " + config_.interface + " is down";
+      break;
+    case Flags::kNoCarrier:
+      // Up without carrier: the CAN controller is bus-off or stopped. Counted
+      // as a bus-off event only if no error frame announced it.
+      if (state_ != BusState::kBusOff) ++counters_.bus_off_events;
+      state_ = BusState::kBusOff;
+      error_ = "interface " + config_.interface + " has no carrier (bus-off or stopped)";
+      break;
+    case Flags::kRunning:
+      if (state_ == BusState::kDown || state_ == BusState::kBusOff) state_ = BusState::kActive;
+      break;
   }
 }
 
 WriteResult SocketCanTransport::write(const CanFrame& frame) {
   std::int64_t now = monoNs();
+  // Also while active: a controller can lose its carrier without an error
+  // frame reaching us (the daemon may not drain receive() in time), and a
+  // carrier-less interface swallows frames silently.
+  if (now >= next_probe_ns_) probe(now);
   if (state_ == BusState::kDown || state_ == BusState::kBusOff) {
-    if (now >= next_probe_ns_) probe(now);
-    if (state_ == BusState::kDown || state_ == BusState::kBusOff) {
-      ++counters_.frames_dropped;
-      return WriteResult::kDropped;
-    }
+    ++counters_.frames_dropped;
+    return WriteResult::kDropped;
   }
   can_frame cf{};
   cf.can_id = frame.extended ? ((frame.id & CAN_EFF_MASK) | CAN_EFF_FLAG) : (frame.id & CAN_SFF_MASK);
@@ -219,6 +233,9 @@ WriteResult SocketCanTransport::write(const CanFrame& frame) {
       return WriteResult::kDropped;
     }
     if (e == ENETDOWN) {
+      // May be a stale socket error from an earlier down: retry once if the
+      // interface is in fact running again.
+      if (attempt == 0 && interfaceFlags() == Flags::kRunning) continue;
       enterDown("interface " + config_.interface + " is down", false);
       ++counters_.frames_dropped;
       return WriteResult::kDropped;
@@ -276,8 +293,11 @@ std::optional<ReceivedCanFrame> SocketCanTransport::receive() {
       const int e = errno;
       if (e == EINTR) continue;
       if (e == EAGAIN) return std::nullopt;
-      if (e == ENETDOWN) enterDown("interface " + config_.interface + " is down", false);
-      else if (e == ENODEV || e == ENXIO) enterDown("interface " + config_.interface + " disappeared", true);
+      if (e == ENETDOWN) {
+        if (interfaceFlags() != Flags::kRunning) enterDown("interface " + config_.interface + " is down", false);
+        continue;  // a stale socket error of an earlier down: read on
+      }
+      if (e == ENODEV || e == ENXIO) enterDown("interface " + config_.interface + " disappeared", true);
       else error_ = std::string("recvmsg: ") + std::strerror(e);
       return std::nullopt;
     }

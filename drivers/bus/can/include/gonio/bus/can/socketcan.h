@@ -61,6 +61,9 @@ class SocketCanTransport final : public CanTransport {
   void probe(std::int64_t now_ns);  // bus-off / down: check flags, re-open if needed
   void handleErrorFrame(std::uint32_t can_id, const std::uint8_t* data, std::int64_t now_ns);
   void enterDown(const std::string& why, bool reopen);
+  enum class Flags { kUnknown, kDown, kNoCarrier, kRunning };
+  Flags interfaceFlags() const;
+  void applyFlags(Flags flags);
 
   SocketCanConfig config_;
   int fd_ = -1;
