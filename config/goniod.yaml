@@ -15,7 +15,9 @@
 state_dir: state
 
 # No fresh measurement of an axis for this long: every output says "stale".
-stale_timeout_ms: 150
+# (The synthetic camera renders each new frame, 25-35 ms of CPU, so this demo
+# config runs it at 15 fps with 300 ms; a real camera at 30+ fps: 100-150 ms.)
+stale_timeout_ms: 300
 
 # One CSV line per measurement (empty: none).
 session_log: goniod-session.csv
@@ -27,7 +29,7 @@ axes:
     tracking: true                                # predict and refine corners frame to frame
     camera:
       backend: synthetic                          # folder | video | synthetic
-      fps: 30
+      fps: 15
       buffer_frames: 2
       synthetic:
         scene: calibration/synthetic-rudder.yaml  # the scene the renderer draws (the truth)

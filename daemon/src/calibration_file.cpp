@@ -183,6 +183,15 @@ std::string calibrationFileText(const CalibrationFile& f) {
     fs << "}";
     writeDoubles(fs, "frame_angles_deg", f.frame_angles_deg);
     writeDoubles(fs, "frame_angle_stddev_deg", f.frame_angle_stddev_deg);
+    if (!f.covariance.isZero(0)) {
+      fs.writeComment(
+          "covariance of [fx fy cx cy k1 k2 p1 p2 k3, p_out (10)]: px, mm, rad; propagated into "
+          "every angle's sigma");
+      cv::Mat C(19, 19, CV_64F);
+      for (int r = 0; r < 19; ++r)
+        for (int c = 0; c < 19; ++c) C.at<double>(r, c) = f.covariance(r, c);
+      fs << "covariance" << C;
+    }
   }
   return fs.releaseAndGetString();
 }
@@ -373,6 +382,24 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
       if (!sd->empty() && sd->size() != p->frames.size())
         return r.bad("frame_angle_stddev_deg", "expected one value per frame");
       f.frame_angle_stddev_deg = sd.value();
+    }
+    if (const cv::FileNode cn = root["covariance"]; !cn.empty()) {
+      cv::Mat C;
+      try {
+        cn >> C;
+      } catch (const cv::Exception&) {
+        return r.bad("covariance", "expected a 19x19 matrix");
+      }
+      if (C.rows != 19 || C.cols != 19 || C.type() != CV_64F)
+        return r.bad("covariance", "expected a 19x19 matrix of doubles");
+      for (int i = 0; i < 19; ++i)
+        for (int j = 0; j < 19; ++j) {
+          const double v = C.at<double>(i, j);
+          if (!std::isfinite(v)) return r.bad("covariance", "has a value that is not finite");
+          f.covariance(i, j) = v;
+        }
+      for (int i = 0; i < 19; ++i)
+        if (f.covariance(i, i) < 0) return r.bad("covariance", "has a negative variance");
     }
     f.has_axis = true;
   }

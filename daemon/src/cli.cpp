@@ -346,6 +346,7 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   file.target = target.value();
   file.has_target = true;
   file.axis = res.calibration.axis;
+  file.covariance = res.calibration.covariance;
   file.has_axis = true;
   file.provenance = provenanceFor(a.src.name(), in->views, res.rms_px, res.view_rms_px, opts.loss);
   file.provenance.intrinsics_stddev = res.intrinsics_stddev;

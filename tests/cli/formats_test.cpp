@@ -157,6 +157,24 @@ TEST(CalibrationFile, AxisRoundTripsExactly) {
   EXPECT_EQ(g.provenance.warnings, f.provenance.warnings);
   EXPECT_EQ(g.frame_angles_deg, f.frame_angles_deg);
   EXPECT_EQ(g.frame_angle_stddev_deg, f.frame_angle_stddev_deg);
+  EXPECT_TRUE(g.covariance.isZero(0));  // absent: zero
+}
+
+TEST(CalibrationFile, CovarianceRoundTripsAndIsChecked) {
+  TempDir dir;
+  CalibrationFile f = sampleAxisFile();
+  for (int i = 0; i < 19; ++i)
+    for (int j = 0; j < 19; ++j) f.covariance(i, j) = (i == j ? 1e-4 * (i + 1) : 1e-7 * (i - j));
+  ASSERT_TRUE(writeCalibrationFile(dir / "axis.yaml", f).ok());
+  auto r = readAxisCalibrationFile(dir / "axis.yaml");
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r->covariance, f.covariance);
+  EXPECT_EQ(r->axisCalibration().covariance, f.covariance);
+  f.covariance(3, 3) = -1;
+  ASSERT_TRUE(writeCalibrationFile(dir / "bad.yaml", f).ok());
+  auto bad = readAxisCalibrationFile(dir / "bad.yaml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_CONTAINS(bad.error(), "covariance");
 }
 
 TEST(CalibrationFile, WritesOpenCvSampleNodes) {

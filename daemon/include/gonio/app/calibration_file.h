@@ -58,8 +58,16 @@ struct CalibrationFile {
   vision::AxisModel axis;
   std::vector<double> frame_angles_deg;        // axis files: one per provenance.frames
   std::vector<double> frame_angle_stddev_deg;  // axis files: empty or one per frame
+  // axis files: covariance of [intrinsics (9), p_out (10)] from the bundle
+  // adjustment (node `covariance`, 19x19; zero when absent). The angle
+  // estimator propagates it into every angle's sigma.
+  Eigen::Matrix<double, 19, 19> covariance = Eigen::Matrix<double, 19, 19>::Zero();
 
-  vision::AxisCalibration axisCalibration() const { return {camera, target, axis}; }
+  vision::AxisCalibration axisCalibration() const {
+    vision::AxisCalibration c{camera, target, axis};
+    c.covariance = covariance;
+    return c;
+  }
 };
 
 // Current UTC time as ISO 8601 ("2026-12-13T06:16:26Z").
