@@ -138,16 +138,26 @@ int main(int argc, char** argv) {
       const Eigen::Vector3d v(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
       return std::atan2(0.5 * v.dot(axis), 0.5 * (R.trace() - 1)) * 180 / M_PI;
     };
+    // How far a relative rotation is from a pure rotation about the
+    // calibration axis (deg): the rotation left after removing its twist.
+    // (Not the angle between the axes: that is undefined for a rotation
+    // near 0, where the right numbering would then lose to the reversed one,
+    // 180 deg off.)
+    auto offAxis = [&](const Eigen::AngleAxisd& r) {
+      const Eigen::AngleAxisd twist(signedAngle(r) * M_PI / 180, axis);
+      return Eigen::AngleAxisd(r.toRotationMatrix() * twist.toRotationMatrix().transpose()).angle() *
+             180 / M_PI;
+    };
     const Eigen::AngleAxisd aa = relative(c, false), bb = relative(c, true);
-    const double da = std::abs(aa.axis().dot(axis)), db = std::abs(bb.axis().dot(axis));
+    const double oa = offAxis(aa), ob = offAxis(bb);
     double ang;
-    if (da > 0.99 && db > 0.99) {
+    if (oa < 1 && ob < 1) {
       const double a1 = signedAngle(aa), a2 = signedAngle(bb), tr = it->second.first;
       const double e1 = std::min(std::abs(std::remainder(a1 - tr, 360.0)), std::abs(std::remainder(-a1 - tr, 360.0)));
       const double e2 = std::min(std::abs(std::remainder(a2 - tr, 360.0)), std::abs(std::remainder(-a2 - tr, 360.0)));
       ang = e1 <= e2 ? a1 : a2;
     } else {
-      ang = signedAngle(da >= db ? aa : bb);
+      ang = signedAngle(oa <= ob ? aa : bb);
     }
     pairs[occ].emplace_back(ang, it->second.first);
   }
@@ -156,7 +166,7 @@ int main(int argc, char** argv) {
   for (double s : {1.0, -1.0}) {
     double e = 0;
     for (int o = 0; o < 2; ++o)
-      for (auto [a, tr] : pairs[o]) e += std::abs(s * a - tr);
+      for (auto [a, tr] : pairs[o]) e += std::abs(std::remainder(s * a - tr, 360.0));
     if (e < best) best = e, best_sign = s;
   }
   for (int o = 0; o < 2; ++o)
