@@ -28,6 +28,14 @@ enum class FrameStatus {
   kError,    // the camera failed; `error()` says why
 };
 
+// Counters since start(); a backend that does not keep one reports 0.
+struct CameraStats {
+  std::uint64_t frames_delivered = 0;  // returned by next() as kOk
+  std::uint64_t frames_dropped = 0;    // captured, then lost because the consumer fell behind
+  std::uint64_t frames_missed = 0;     // frame times the source could not fill in time
+  std::uint64_t files_skipped = 0;     // undecodable files skipped (file backends)
+};
+
 class Camera {
  public:
   virtual ~Camera() = default;
@@ -39,6 +47,7 @@ class Camera {
   virtual std::string error() const = 0;
   virtual int width() const = 0;
   virtual int height() const = 0;
+  virtual CameraStats stats() const { return {}; }
 };
 
 }  // namespace gonio::camera

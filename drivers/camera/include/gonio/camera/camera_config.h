@@ -1,0 +1,92 @@
+// Configuration of one camera, chosen by `backend` name. Every section has
+// defaults and a validate() that says what is wrong in words. Paths are used as
+// given: the daemon resolves relative paths against its config file's folder.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "gonio/camera/trajectory.h"
+#include "gonio/vision/axis_model.h"
+#include "gonio/vision/render.h"
+
+namespace gonio::camera {
+
+// Faults a test can inject into any file-backed camera. Times are seconds since
+// start(); frame counts are frames delivered by next() (kOk).
+struct FaultInjection {
+  // Deliver nothing during [stall_at_s, stall_at_s + stall_for_s): next() waits
+  // its whole timeout and returns kTimeout; frames resume afterwards. Frame times
+  // that fall in the stall are lost (counted as missed), like a camera whose
+  // link went down; frames captured before stall_at_s stay in the buffer.
+  std::optional<double> stall_at_s;
+  double stall_for_s = 0.0;
+  // After this many delivered frames, next() returns kEnd (and keeps doing so).
+  std::optional<std::uint64_t> end_after_frames;
+  // After this many delivered frames, next() returns kError (and keeps doing so);
+  // error() says it was injected.
+  std::optional<std::uint64_t> error_after_frames;
+
+  std::string validate() const;
+};
+
+// The live synthetic scene: the vision renderer driven by a trajectory.
+struct SyntheticConfig {
+  // The truth: camera, board and axis (as in an AxisCalibration).
+  vision::CameraIntrinsics camera;
+  vision::Target target;
+  vision::AxisModel axis;
+  vision::RenderOptions render;
+  Trajectory trajectory;
+  // What the angle's time is measured from:
+  //   "start"  the camera's start() (angle = trajectory(t_capture - t_start));
+  //   "epoch"  the Unix epoch (angle = trajectory(t_capture_wall_ns * 1e-9)), so
+  //            another process can compute the truth from a frame's wall time.
+  std::string time_origin = "start";
+  // How frames are made (rendering 640x480 costs ~25-35 ms):
+  //   "exact"  every frame rendered at the trajectory angle of its time
+  //            (at most ~30-40 fps; slower frame times are missed);
+  //   "grid"   the angle is rounded to a multiple of grid_step_deg and the render
+  //            cached (least recently used, at most cache_frames images);
+  //            truth_angle_deg is the rounded angle, which was rendered exactly;
+  //   "ring"   ring_frames images rendered in start() at the angles
+  //            trajectory(i * period / ring_frames), then served in order,
+  //            cycling; the angle follows the frame count, not the time. With
+  //            as_fast_as_possible this is the >= 500 fps benchmark source.
+  std::string mode = "exact";
+  double grid_step_deg = 0.01;
+  int cache_frames = 256;
+  int ring_frames = 64;
+
+  std::string validate() const;
+};
+
+// Bounds on what a config may ask for (memory for cached/ring images).
+inline constexpr std::uint64_t kMaxSyntheticImageBytes = 1ull << 30;  // 1 GiB
+inline constexpr int kMaxBufferFrames = 64;
+
+struct CameraConfig {
+  std::string id = "cam0";          // copied into every Frame::camera_id
+  std::string backend = "synthetic";  // "folder" | "video" | "synthetic"
+  // folder: a folder of PNG/JPEG images (.png, .jpg, .jpeg, any case), played
+  // in byte-wise name order; video: a video file cv::VideoCapture can read.
+  std::string path;
+  // Pacing: frame k is due at t_start + k / fps (monotonic clock, no drift).
+  double fps = 30.0;
+  bool as_fast_as_possible = false;  // ignore fps; the source never drops frames
+  bool loop = true;                  // false: play once, then kEnd (folder, video)
+  // Captured frames waiting for next(); a paced source drops the oldest when a
+  // slow consumer lets more than this pile up (like a driver's buffer queue).
+  int buffer_frames = 2;
+  // folder: an undecodable file is kError naming it (false), or skipped and
+  // counted in CameraStats::files_skipped (true).
+  bool skip_unreadable_files = false;
+  SyntheticConfig synthetic;
+  FaultInjection faults;
+
+  // Empty when valid, otherwise every problem found, in words ("; " separated).
+  std::string validate() const;
+};
+
+}  // namespace gonio::camera

@@ -1,0 +1,104 @@
+#include "gonio/camera/camera_config.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <vector>
+
+namespace gonio::camera {
+
+namespace {
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& e : v) {
+    if (e.empty()) continue;
+    if (!s.empty()) s += "; ";
+    s += e;
+  }
+  return s;
+}
+
+template <typename T>
+std::string str(const T& v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+}  // namespace
+
+std::string FaultInjection::validate() const {
+  std::vector<std::string> w;
+  if (stall_at_s) {
+    if (!(*stall_at_s >= 0) || !std::isfinite(*stall_at_s))
+      w.push_back("faults: stall_at_s must be 0 s or more (got " + str(*stall_at_s) + ")");
+    if (!(stall_for_s > 0) || !std::isfinite(stall_for_s))
+      w.push_back("faults: stall_for_s must be above 0 s (got " + str(stall_for_s) + ")");
+  }
+  return join(w);
+}
+
+std::string SyntheticConfig::validate() const {
+  std::vector<std::string> w;
+  if (camera.width <= 0 || camera.height <= 0)
+    w.push_back("synthetic: camera image size must be positive (got " + str(camera.width) + "x" +
+                str(camera.height) + ")");
+  if (!(camera.fx > 0) || !(camera.fy > 0))
+    w.push_back("synthetic: camera focal lengths fx, fy must be above 0");
+  const std::string t = target.validate();
+  if (!t.empty()) w.push_back("synthetic: target: " + t);
+  const std::string tr = trajectory.validate();
+  if (!tr.empty()) w.push_back("synthetic: trajectory: " + tr);
+  if (time_origin != "start" && time_origin != "epoch")
+    w.push_back("synthetic: time_origin '" + time_origin + "' is not one of start, epoch");
+  if (render.supersample < 1 || render.supersample > 16)
+    w.push_back("synthetic: render supersample must be 1 to 16 (got " + str(render.supersample) +
+                ")");
+  if (render.blur_sigma_px < 0 || render.noise_sigma_grey < 0 || !(render.exposure > 0))
+    w.push_back("synthetic: render blur and noise must be 0 or more, exposure above 0");
+  const std::uint64_t image_bytes = static_cast<std::uint64_t>(std::max(camera.width, 0)) *
+                                    static_cast<std::uint64_t>(std::max(camera.height, 0));
+  auto fits = [&](int n) { return image_bytes * static_cast<std::uint64_t>(n) <= kMaxSyntheticImageBytes; };
+  if (mode == "grid") {
+    if (!(grid_step_deg > 0) || !std::isfinite(grid_step_deg))
+      w.push_back("synthetic: grid_step_deg must be above 0 (got " + str(grid_step_deg) + ")");
+    if (cache_frames < 1)
+      w.push_back("synthetic: cache_frames must be 1 or more (got " + str(cache_frames) + ")");
+    else if (!fits(cache_frames))
+      w.push_back("synthetic: cache_frames " + str(cache_frames) + " images of " +
+                  str(camera.width) + "x" + str(camera.height) + " exceed the 1 GiB bound");
+  } else if (mode == "ring") {
+    if (ring_frames < 1)
+      w.push_back("synthetic: ring_frames must be 1 or more (got " + str(ring_frames) + ")");
+    else if (!fits(ring_frames))
+      w.push_back("synthetic: ring_frames " + str(ring_frames) + " images of " +
+                  str(camera.width) + "x" + str(camera.height) + " exceed the 1 GiB bound");
+  } else if (mode != "exact") {
+    w.push_back("synthetic: mode '" + mode + "' is not one of exact, grid, ring");
+  }
+  return join(w);
+}
+
+std::string CameraConfig::validate() const {
+  std::vector<std::string> w;
+  if (backend == "folder" || backend == "video") {
+    if (path.empty())
+      w.push_back(std::string(backend == "folder" ? "a folder" : "a video file") +
+                  " camera needs a path");
+  } else if (backend == "synthetic") {
+    w.push_back(synthetic.validate());
+  } else {
+    w.push_back("camera backend '" + backend + "' is not one of folder, video, synthetic");
+  }
+  if (!as_fast_as_possible && (!(fps > 0) || !std::isfinite(fps) || fps > 100000))
+    w.push_back("fps must be above 0 and at most 100000 (got " + str(fps) +
+                "); set as_fast_as_possible for no pacing");
+  if (buffer_frames < 1 || buffer_frames > kMaxBufferFrames)
+    w.push_back("buffer_frames must be 1 to " + str(kMaxBufferFrames) + " (got " +
+                str(buffer_frames) + ")");
+  w.push_back(faults.validate());
+  return join(w);
+}
+
+}  // namespace gonio::camera

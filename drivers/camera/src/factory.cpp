@@ -1,0 +1,20 @@
+#include "gonio/camera/factory.h"
+
+#include "../file/folder_camera.h"
+#include "../file/synthetic_camera.h"
+#include "../file/video_camera.h"
+
+namespace gonio::camera {
+
+std::unique_ptr<Camera> makeCamera(const CameraConfig& config, std::string* why) {
+  const std::string problem = config.validate();
+  if (!problem.empty()) {
+    if (why) *why = "camera " + config.id + ": " + problem;
+    return nullptr;
+  }
+  if (config.backend == "folder") return std::make_unique<FolderCamera>(config);
+  if (config.backend == "video") return std::make_unique<VideoCamera>(config);
+  return std::make_unique<SyntheticCamera>(config);
+}
+
+}  // namespace gonio::camera
