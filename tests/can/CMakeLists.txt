@@ -18,6 +18,7 @@ endfunction()
 
 can_add_test(can_encoder_test SOURCES encoder_test.cpp LIBS gonio::can)
 can_add_test(can_candump_log_test SOURCES candump_log_test.cpp LIBS gonio::can)
+can_add_test(can_socketcan_config_test SOURCES socketcan_config_test.cpp LIBS gonio::can)
 
 add_executable(can_log_helper can_log_helper.cpp)
 target_link_libraries(can_log_helper PRIVATE gonio::can)
