@@ -102,7 +102,18 @@ AxisStats AxisRunner::stats() const {
 }
 
 void AxisRunner::acquire() {
+  const bool backpressure = config_.camera.as_fast_as_possible;
   while (!stop_) {
+    if (backpressure) {
+      // A source that runs as fast as it can (files, benchmarks) is paced by
+      // the measurement: take a frame only when the queue has room, instead
+      // of making frames only to drop them.
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, std::chrono::milliseconds(100),
+                   [this] { return stop_.load() || queue_.size() < kQueueDepth; });
+      if (stop_) return;
+      if (queue_.size() >= kQueueDepth) continue;
+    }
     camera::Frame f;
     const camera::FrameStatus st = camera_->next(&f, std::chrono::milliseconds(50));
     switch (st) {
@@ -115,7 +126,7 @@ void AxisRunner::acquire() {
           ++dropped_;
         }
         queue_.push_back(std::move(f));
-        cv_.notify_one();
+        cv_.notify_all();
         break;
       }
       case camera::FrameStatus::kTimeout:
@@ -160,6 +171,7 @@ void AxisRunner::measure() {
       if (queue_.empty()) continue;
       f = std::move(queue_.front());
       queue_.pop_front();
+      cv_.notify_all();  // room in the queue (see acquire's backpressure)
       calib = calibration_;
       if (calibration_generation_ != generation) {
         generation = calibration_generation_;
@@ -174,6 +186,7 @@ void AxisRunner::measure() {
     m.counter = ++counter;
     m.t_capture_mono_ns = f.t_capture_mono_ns;
     m.t_capture_wall_ns = f.t_capture_wall_ns;
+    m.truth_angle_deg = f.truth_angle_deg;
     const int dir = direction_.load();
     if (!tracker) {
       m.status = bus::kStatusCalibrationMissing;

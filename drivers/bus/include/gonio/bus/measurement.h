@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 
 namespace gonio::bus {
@@ -34,6 +35,9 @@ struct Measurement {
   double sigma_deg = 0;          // 1-sigma of angle_deg
   std::uint16_t points = 0;      // corners used
   std::uint16_t status = 0;      // StatusBit mask
+  // Synthetic cameras only: the true (raw, untared) angle of the frame, for
+  // the session log and the benchmarks; NaN otherwise. Never put on a bus.
+  double truth_angle_deg = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace gonio::bus
