@@ -100,5 +100,19 @@ int main(int argc, char** argv) {
         m.valid ? "true" : "false", num(m.angle_deg).c_str(), num(m.rate_deg_s).c_str(),
         num(m.sigma_deg).c_str(), m.points, m.status);
   }
+  // The command frames a bench would send (CMD is in the DBC too).
+  const CanCommand commands[] = {{0, CanCommand::Code::kTare, 0.0},
+                                 {1, CanCommand::Code::kTare, -12.3456},
+                                 {2, CanCommand::Code::kClearTare, 0.0},
+                                 {3, CanCommand::Code::kEnable, 0.0},
+                                 {3, CanCommand::Code::kDisable, 0.0},
+                                 {0, CanCommand::Code::kTare, 180.0}};
+  for (const CanCommand& c : commands) {
+    const CanFrame f = enc.encodeCommand(c);
+    if (!enc.decodeCommand(f)) return 1;
+    if (log->write(f) != WriteResult::kOk) return 1;
+    std::printf("{\"command\": {\"axis\": %d, \"code\": %d, \"reference_deg\": %s}}\n", c.axis,
+                static_cast<int>(c.code), num(c.reference_deg).c_str());
+  }
   return 0;
 }

@@ -52,11 +52,14 @@ def run(helper, dbc_path, extended, workdir):
     log = os.path.join(workdir, "ext.log" if extended else "std.log")
     args = [helper, log] + (["--extended"] if extended else [])
     out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
-    ms = [json.loads(l) for l in out.splitlines()]
+    rows = [json.loads(l) for l in out.splitlines()]
+    ms = [r for r in rows if "command" not in r]
+    cmds = [r["command"] for r in rows if "command" in r]
     db = cantools.database.load_file(dbc_path)  # strict: overlapping/oversized signals refused
     lines = open(log).read().splitlines()
     per = 3
-    check(len(lines) == per * len(ms), f"{len(lines)} lines for {len(ms)} measurements")
+    check(len(lines) == per * len(ms) + len(cmds), f"{len(lines)} lines for {len(ms)} measurements")
+    check(len(cmds) > 0, "no command frames")
     tag = "ext" if extended else "std"
     for i, m in enumerate(ms):
         group = lines[per * i: per * i + per]
@@ -120,6 +123,27 @@ def run(helper, dbc_path, extended, workdir):
         check(abs(r["Latency"] - lat * 0.01) < 1e-9, f"{ctx}: Latency {r['Latency']} != {lat * 0.01}")
         check(t["CaptureTime"] == m["t_capture_wall_ns"] // 1000, f"{ctx}: CaptureTime {t['CaptureTime']}")
 
+    # Command frames: the DBC's CMD messages decode what encodeCommand() wrote.
+    for c, line in zip(cmds, lines[per * len(ms):]):
+        g = LINE.match(line)
+        check(g is not None, f"{tag}: command line {line!r}")
+        if not g:
+            continue
+        fid, payload = int(g.group(4), 16), bytes.fromhex(g.group(5))
+        msg = db.get_message_by_frame_id(fid)
+        check(msg.name == f"GONIO_A{c['axis']}_CMD", f"{tag}: command {c} went out as {msg.name}")
+        d = db.decode_message(fid, payload, decode_choices=False)
+        check(d["Code"] == c["code"], f"{tag}: command {c}: Code {d['Code']}")
+        check(d["CodeCheck"] == (~c["code"]) & 0xFF, f"{tag}: command {c}: CodeCheck {d['CodeCheck']}")
+        check(abs(d["RefAngle"] - c["reference_deg"]) < 0.5e-4, f"{tag}: command {c}: RefAngle {d['RefAngle']}")
+        named = db.decode_message(fid, payload, decode_choices=True)
+        want = {1: "Tare", 2: "ClearTare", 3: "Enable", 4: "Disable"}[c["code"]]
+        check(str(named["Code"]) == want, f"{tag}: command {c}: Code named {named['Code']}")
+        # ... and cantools' encoding of the same command is byte for byte the frame.
+        enc = db.encode_message(fid, {"Code": c["code"], "CodeCheck": (~c["code"]) & 0xFF,
+                                      "RefAngle": c["reference_deg"]})
+        check(enc == payload, f"{tag}: cantools encodes {c} as {enc.hex()} not {payload.hex()}")
+
     # can-utils parses the file: one ASC frame line per log line, same ids.
     asc = subprocess.run(["log2asc", "-I", log, "can0"], check=True, capture_output=True, text=True).stdout
     frames = [l.split() for l in asc.splitlines() if re.match(r"^\s+\d+\.\d+ 1 ", l)]
@@ -134,18 +158,18 @@ def run(helper, dbc_path, extended, workdir):
                          input=open(log).read(), check=True, capture_output=True, text=True).stdout
     check(dec.count("GONIO_A0_ANGLE(") == sum(1 for m in ms if m["axis"] == 0),
           f"{tag}: cantools decode found {dec.count('GONIO_A0_ANGLE(')} GONIO_A0_ANGLE frames")
-    return len(ms), len(lines)
+    return len(ms), len(lines), len(cmds)
 
 
 def main():
     helper, dbc, dbc_tool = sys.argv[1:4]
     workdir = tempfile.mkdtemp(prefix="gonio-can-dbc.")
     try:
-        n, lines = run(helper, dbc, False, workdir)
+        n, lines, c1 = run(helper, dbc, False, workdir)
         ext_dbc = os.path.join(workdir, "ext.dbc")
         with open(ext_dbc, "w") as f:
             subprocess.run([dbc_tool, "--extended", "--base-id", "0x18FF1000"], check=True, stdout=f)
-        n2, lines2 = run(helper, ext_dbc, True, workdir)
+        n2, lines2, c2 = run(helper, ext_dbc, True, workdir)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     for f in failures[:30]:
@@ -153,8 +177,9 @@ def main():
     if failures:
         print(f"{len(failures)} failures")
         return 1
-    print(f"ok: {n} measurements / {lines} frames (11-bit) and {n2} / {lines2} (29-bit) decoded by "
-          f"cantools {cantools.__version__} equal to the encoder input; log2asc parsed every line")
+    print(f"ok: {n} measurements + {c1} commands / {lines} frames (11-bit) and {n2} + {c2} / {lines2} "
+          f"(29-bit) decoded by cantools {cantools.__version__} equal to the encoder input; "
+          f"log2asc parsed every line")
     return 0
 
 

@@ -4,8 +4,10 @@
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -68,6 +70,35 @@ TEST(CandumpLog, WritesEveryLineImmediately) {
             "(1700000000.000003) can0 122#0000000000000000\n");
   EXPECT_EQ(w->counters().frames_written, 3u);
   EXPECT_EQ(w->counters().write_errors, 0u);
+}
+
+TEST(CandumpLog, ACrashLosesNoWrittenLine) {
+  const std::string dir = tempDir();
+  CandumpLogConfig c;
+  c.path = dir + "/crash.log";
+  c.sync_interval_ms = 0;  // the page cache alone must keep the lines
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    std::string err;
+    auto w = CandumpLogWriter::open(c, &err);
+    if (!w) _exit(2);
+    for (int i = 0; i < 100; ++i) w->write(frame(0x120, false, {static_cast<std::uint8_t>(i)}));
+    std::abort();  // no destructor, no flush
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the child should have crashed";
+  std::istringstream in(slurp(c.path));
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    char want[16];
+    std::snprintf(want, sizeof want, "#%02X", n);
+    EXPECT_NE(line.find(std::string("120") + want), std::string::npos) << line;
+    ++n;
+  }
+  EXPECT_EQ(n, 100);
 }
 
 TEST(CandumpLog, AppendsByDefaultAndTruncatesOnRequest) {
