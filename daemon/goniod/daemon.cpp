@@ -526,10 +526,12 @@ int goniodMain(int argc, char** argv) {
   }
   if (check_only) {
     int bad = 0;
-    for (const AxisConfig& a : cfg->axes) {
+    for (size_t i = 0; i < cfg->axes.size() && !bad; ++i) {
+      const AxisConfig& a = cfg->axes[i];
       auto c = loadCalibration(a);
       if (!c) {
-        std::fprintf(stderr, "goniod: axis %s: %s\n", a.name.c_str(), c.error().c_str());
+        std::fprintf(stderr, "goniod: %s: axes[%zu].calibration (axis %s): %s\n", cfg->path.c_str(), i,
+                     a.name.c_str(), c.error().c_str());
         ++bad;
       }
     }

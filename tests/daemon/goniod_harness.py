@@ -14,6 +14,7 @@ import time
 SRC = os.environ.get("GONIO_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
 BIN = os.environ.get("GONIO_BINARY_DIR", os.path.join(SRC, "build"))
 GONIOD = os.path.join(BIN, "bin", "goniod")
+GONIO = os.path.join(BIN, "bin", "gonio")
 SCENE = os.path.join(SRC, "config", "calibration", "synthetic-rudder.yaml")
 DBC = os.path.join(SRC, "config", "gonio.dbc")
 
