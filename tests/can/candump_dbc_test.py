@@ -15,7 +15,11 @@ import subprocess
 import sys
 import tempfile
 
-import cantools
+try:
+    import cantools
+except ImportError:
+    print("FAIL: python module cantools missing (pip install cantools; Debian 12 has no package)")
+    sys.exit(1)
 
 LINE = re.compile(r"^\((\d{10})\.(\d{6})\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#((?:[0-9A-F]{2}){0,8})$")
 FAULTS = 0xFE  # NoTarget .. Disabled
@@ -163,6 +167,9 @@ def run(helper, dbc_path, extended, workdir):
 
 def main():
     helper, dbc, dbc_tool = sys.argv[1:4]
+    if shutil.which("log2asc") is None:
+        print("FAIL: log2asc missing (Debian package can-utils)")
+        return 1
     workdir = tempfile.mkdtemp(prefix="gonio-can-dbc.")
     try:
         n, lines, c1 = run(helper, dbc, False, workdir)

@@ -133,6 +133,7 @@ std::vector<std::uint32_t> CanEncoder::commandIds() const {
 
 std::optional<CanCommand> CanEncoder::decodeCommand(const CanFrame& f) const {
   if (!config_.commands_enabled || f.extended != config_.extended_ids) return std::nullopt;
+  if (config_.axis_stride < kMinAxisStride) return std::nullopt;  // invalid config: no division by 0
   if (f.id < config_.base_id) return std::nullopt;
   const std::uint32_t rel = f.id - config_.base_id;
   if (rel % config_.axis_stride != kCommandOffset) return std::nullopt;
