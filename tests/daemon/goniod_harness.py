@@ -82,6 +82,8 @@ class Goniod:
             f.write(config_text_)
         self.notify_path = os.path.join(self.tmp, "notify.sock")
         self.notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        if os.path.exists(self.notify_path):
+            os.unlink(self.notify_path)  # a previous run in the same folder
         self.notify.bind(self.notify_path)
         self.notify.settimeout(0.2)
         self.messages = []

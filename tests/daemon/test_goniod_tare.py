@@ -1,0 +1,94 @@
+"""Tare and direction over Modbus holding registers: applied on top of the
+calibration, written to the state directory, and still in force after a
+restart of goniod."""
+import os
+import sys
+import tempfile
+import time
+
+from pymodbus.client import ModbusTcpClient
+
+sys.path.insert(0, os.path.dirname(__file__))
+from goniod_harness import Goniod, config_text, fail, free_port
+
+HOLD = 7.5  # the synthetic surface holds this angle
+
+
+def read(c):
+    r = c.read_input_registers(0, count=37, device_id=1).registers
+    return (c.convert_from_registers(r[0:2], c.DATATYPE.FLOAT32, word_order="big"), r[19],
+            c.convert_from_registers(r[34:36], c.DATATYPE.FLOAT32, word_order="big"), r[33])
+
+
+def settle(c, seconds=1.0):
+    """Mean of the valid angles read over `seconds` (the filter and the queue settle)."""
+    end, vals = time.time() + seconds, []
+    while time.time() < end:
+        a, valid, _, _ = read(c)
+        if valid:
+            vals.append(a)
+        time.sleep(0.05)
+    if not vals:
+        fail("no valid angle over Modbus")
+    return sum(vals) / len(vals)
+
+
+def start(tmp, port):
+    text = config_text(tmp, port).replace(
+        "trajectory: {kind: sine, amplitude_deg: 15.0, frequency_hz: 0.2}",
+        f"trajectory: {{kind: steps, step_angles_deg: [{HOLD}], hold_s: 1000}}")
+    g = Goniod(text, tmp=tmp)
+    if not g.read_notify("READY=1", timeout=20):
+        fail("no READY=1; stderr:\n" + g.log())
+    c = ModbusTcpClient("127.0.0.1", port=port, timeout=1)
+    if not c.connect():
+        fail("cannot connect to Modbus")
+    return g, c
+
+
+def main():
+    tmp = tempfile.mkdtemp(prefix="goniod-tare-")
+    port = free_port()
+    g, c = start(tmp, port)
+    try:
+        a0 = settle(c)
+        if abs(a0 - HOLD) > 0.02:
+            fail(f"before tare the angle is {a0}, expected {HOLD}")
+        c.write_register(32, 1, device_id=1)  # zero here
+        time.sleep(0.5)
+        a1 = settle(c)
+        if abs(a1) > 0.02:
+            fail(f"after tare the angle is {a1}, expected 0")
+        c.write_register(33, 0xFFFF, device_id=1)  # direction -1
+        time.sleep(0.5)
+        a2 = settle(c)
+        _, _, offset, direction = read(c)
+        if abs(a2) > 0.02 or direction != 0xFFFF or abs(offset - HOLD) > 0.02:
+            fail(f"after direction -1: angle {a2}, offset {offset}, direction {direction}")
+        # set the offset explicitly to 2.5: reads -(7.5 - 2.5) = -5 with direction -1
+        c.write_registers(34, c.convert_to_registers(2.5, c.DATATYPE.FLOAT32, word_order="big"), device_id=1)
+        time.sleep(0.5)
+        a3 = settle(c)
+        if abs(a3 + 5.0) > 0.02:
+            fail(f"with offset 2.5 and direction -1 the angle is {a3}, expected -5")
+        state = os.path.join(tmp, "state", "rudder.state.yaml")
+        if not os.path.exists(state):
+            fail("no state file written")
+    finally:
+        c.close()
+        g.stop()
+    # restart: the state survives
+    g, c = start(tmp, port)
+    try:
+        a4 = settle(c)
+        if abs(a4 + 5.0) > 0.02:
+            fail(f"after restart the angle is {a4}, expected -5 (tare and direction kept)")
+        print(f"ok: tare {a1:+.4f}, direction {a2:+.4f}, offset {a3:+.4f}, after restart {a4:+.4f} deg")
+    finally:
+        c.close()
+        g.stop()
+        g.cleanup()
+
+
+if __name__ == "__main__":
+    main()
