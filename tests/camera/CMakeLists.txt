@@ -4,7 +4,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 file(GLOB GONIO_CAMERA_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${GONIO_CAMERA_TESTS})
   get_filename_component(n ${src} NAME_WE)
-  gonio_add_test(camera_${n} SOURCES ${src}
+  gonio_add_test(camera_${n} PREFIX camera. SOURCES ${src}
     LIBS gonio::camera gonio::vision opencv_imgcodecs opencv_videoio)
   # the vision tests' scenes (tests/vision/synthetic.h), used read-only
   target_include_directories(camera_${n} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
