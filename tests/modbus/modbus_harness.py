@@ -34,6 +34,24 @@ def skip(reason):
     sys.exit(SKIP)
 
 
+def require_pymodbus(serial=False):
+    """Skips unless pymodbus >= 3.10 (device_id=, convert_from_registers) and,
+    for RTU, pyserial are importable. Debian 12's python3-pymodbus is 3.0."""
+    try:
+        import pymodbus
+    except ImportError:
+        skip("pymodbus is not installed (pip install 'pymodbus>=3.10')")
+    version = tuple(int(x) for x in pymodbus.__version__.split(".")[:2] if x.isdigit())
+    if version < (3, 10):
+        skip("pymodbus %s is too old; the tests need >= 3.10 (pip install 'pymodbus>=3.10')"
+             % pymodbus.__version__)
+    if serial:
+        try:
+            import serial as _  # noqa: F401
+        except ImportError:
+            skip("pyserial is not installed (apt-get install python3-serial)")
+
+
 def server_path():
     if len(sys.argv) > 1:
         return sys.argv[1]

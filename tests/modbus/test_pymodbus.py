@@ -8,12 +8,9 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from modbus_harness import *  # noqa: E402,F401,F403
 
-try:
-    from pymodbus.client import ModbusTcpClient
-except ImportError:
-    if __name__ == "__main__":
-        skip("pymodbus is not installed (pip install pymodbus)")
-    raise
+if __name__ == "__main__":
+    require_pymodbus()
+from pymodbus.client import ModbusTcpClient  # noqa: E402
 
 DT = ModbusTcpClient.DATATYPE
 

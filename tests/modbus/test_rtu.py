@@ -11,13 +11,10 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from modbus_harness import *  # noqa: E402,F401,F403
 
-try:
-    from pymodbus.client import ModbusSerialClient
-    from pymodbus.exceptions import ModbusIOException
-except ImportError:
-    if __name__ == "__main__":
-        skip("pymodbus is not installed (pip install pymodbus)")
-    raise
+if __name__ == "__main__":
+    require_pymodbus(serial=True)
+from pymodbus.client import ModbusSerialClient  # noqa: E402
+from pymodbus.exceptions import ModbusIOException  # noqa: E402
 
 BAUD = 38400
 UNIT = 17
