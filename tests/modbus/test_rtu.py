@@ -25,6 +25,9 @@ class PtyPair:
         self.dir = tempfile.mkdtemp(prefix="gonio-rtu-")
         self.server_end = os.path.join(self.dir, "server")
         self.client_end = os.path.join(self.dir, "client")
+        self.open()
+
+    def open(self):
         self.proc = subprocess.Popen(
             ["socat", "pty,raw,echo=0,link=" + self.server_end,
              "pty,raw,echo=0,link=" + self.client_end],
@@ -34,9 +37,15 @@ class PtyPair:
             assert time.monotonic() < deadline, "socat made no pty pair"
             time.sleep(0.02)
 
-    def close(self):
+    def unplug(self):
         self.proc.terminate()
         self.proc.wait()
+        for p in (self.server_end, self.client_end):
+            if os.path.lexists(p):
+                os.unlink(p)
+
+    def close(self):
+        self.unplug()
         shutil.rmtree(self.dir, ignore_errors=True)
 
     def __enter__(self):
@@ -124,6 +133,31 @@ def test_rtu_garbage_on_the_line_is_survived():
             assert int(srv.stats()["rtu_errors"]) >= 1
         finally:
             c.close()
+
+
+def test_rtu_device_lost_and_back_is_reopened():
+    with PtyPair() as pty, rtu_server(pty) as srv:
+        srv.update(0, 1, 2, 7.25, 0, 0, 10, STATUS_OK)
+        c = rtu_client(pty)
+        assert f32(c.read_input_registers(0, count=2, device_id=UNIT).registers, 0) == 7.25
+        c.close()
+        pty.unplug()  # the adapter is pulled
+        time.sleep(0.5)
+        assert srv.proc.poll() is None, "server died with its device"
+        pty.open()  # and plugged back in
+        deadline = time.monotonic() + 5
+        value = None
+        while value is None and time.monotonic() < deadline:
+            c = rtu_client(pty)
+            try:
+                rr = c.read_input_registers(0, count=2, device_id=UNIT)
+                if not rr.isError():
+                    value = f32(rr.registers, 0)
+            except ModbusIOException:
+                pass
+            finally:
+                c.close()
+        assert value == 7.25, "not served again after the device came back"
 
 
 if __name__ == "__main__":
