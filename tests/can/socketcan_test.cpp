@@ -305,11 +305,14 @@ TEST(SocketCan, BusOffWithoutRestartFrameRecoversByProbe) {
   EXPECT_EQ(t->state(), BusState::kActive);
 }
 
+double last_burst_us = 0;  // wall time of the last writeBurst()
+
 // Writes `n` frames, returns the longest single write() in microseconds
 // (and the median in *median_us).
 double writeBurst(SocketCanTransport& t, int n, std::vector<WriteResult>* results,
                   double* median_us) {
   std::vector<double> times;
+  const auto start = std::chrono::steady_clock::now();
   CanFrame f;
   f.id = 0x120;
   f.dlc = 8;
@@ -320,13 +323,17 @@ double writeBurst(SocketCanTransport& t, int n, std::vector<WriteResult>* result
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     times.push_back(us);
   }
+  last_burst_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
   std::sort(times.begin(), times.end());
   *median_us = times[times.size() / 2];
   return times.back();
 }
 
 // Bounds for write() in the VM. The budget is 1 ms; a software-emulated CPU
-// (~20x slower) on a loaded host overshoots timers by tens of ms now and then,
+// (~20x slower) on a loaded host takes tens of ms the first time it runs a
+// kernel path (TCG translates it: the first drop, the first ppoll) and
+// overshoots timers,
 // so the checks separate "returns after the budget" from "blocks" (netem/tbf
 // would hold a blocking write for seconds), and the printout shows the figures.
 constexpr double kPromptMedianUs = 10000;
@@ -344,20 +351,30 @@ TEST(SocketCan, FullInterfaceQueueDropsAndCountsWithoutBlocking) {
   std::vector<WriteResult> r;
   double median_us = 0;
   const double worst_us = writeBurst(*t, 30, &r, &median_us);
+  const double burst_us = last_burst_us;
+  // A write after a pause longer than the budget may wait again.
+  const std::uint64_t retries_in_burst = t->counters().write_retries;
+  poll(nullptr, 0, 5);
+  CanFrame f;
+  f.id = 0x120;
+  EXPECT_EQ(t->write(f), WriteResult::kDropped);
+  EXPECT_GT(t->counters().write_retries, retries_in_burst);
   sh("tc qdisc del dev vcan0 root");
   EXPECT_EQ(r[0], WriteResult::kOk);
   EXPECT_EQ(std::count(r.begin(), r.end(), WriteResult::kDropped), 29);
-  EXPECT_EQ(t->counters().frames_dropped, 29u);
+  EXPECT_EQ(t->counters().frames_dropped, 30u);
   EXPECT_EQ(t->counters().frames_written, 1u);
   EXPECT_EQ(t->counters().write_errors, 0u);
-  EXPECT_GE(t->counters().write_retries, 29u) << "each dropped frame was retried";
-  EXPECT_LE(t->counters().write_retries, 29u * 3u) << "at most max_retries per frame";
+  // The first drop spends the budget on retries; the frames right behind it
+  // try once (the burst stalls the caller ~1 ms in total, not 1 ms per frame).
+  EXPECT_GE(retries_in_burst, 1u);
+  EXPECT_LE(retries_in_burst, 3u * 4u) << "retries only after a pause of the budget";
   EXPECT_NE(t->error().find("No buffer space available"), std::string::npos) << t->error();
   EXPECT_LT(median_us, kPromptMedianUs);
   EXPECT_LT(worst_us, kPromptUs);
-  std::printf("ENOBUFS: 29/30 dropped, %llu retries, write() median %.0f us, slowest %.0f us "
-              "(budget 1000 us; emulated CPU)\n",
-              static_cast<unsigned long long>(t->counters().write_retries), median_us, worst_us);
+  std::printf("ENOBUFS: 29/30 dropped, %llu retries, write() median %.0f us, slowest %.0f us, "
+              "all 30 %.0f us (budget 1000 us; emulated CPU)\n",
+              static_cast<unsigned long long>(retries_in_burst), median_us, worst_us, burst_us);
 }
 
 TEST(SocketCan, FullSocketBufferDropsAndCountsWithoutBlocking) {
@@ -373,20 +390,22 @@ TEST(SocketCan, FullSocketBufferDropsAndCountsWithoutBlocking) {
   ASSERT_TRUE(t);
   std::vector<WriteResult> r;
   double median_us = 0;
-  const double worst_us = writeBurst(*t, 200, &r, &median_us);
+  const double worst_us = writeBurst(*t, 400, &r, &median_us);
   sh("tc qdisc del dev vcan0 root");
   const auto ok = std::count(r.begin(), r.end(), WriteResult::kOk);
   const auto dropped = std::count(r.begin(), r.end(), WriteResult::kDropped);
   EXPECT_GT(ok, 0);
   EXPECT_GT(dropped, 0);
-  EXPECT_EQ(ok + dropped, 200);
+  EXPECT_EQ(ok + dropped, 400);
+  // 400 x the 1 ms budget would be >= 0.39 s; the burst gives up after ~1 ms in total.
+  EXPECT_LT(last_burst_us, 300000);
   EXPECT_EQ(t->counters().frames_dropped, static_cast<std::uint64_t>(dropped));
   EXPECT_NE(t->error().find("Resource temporarily unavailable"), std::string::npos) << t->error();
   EXPECT_LT(median_us, kPromptMedianUs);
   EXPECT_LT(worst_us, kPromptUs);
-  std::printf("EAGAIN: %ld sent, %ld dropped, write() median %.0f us, slowest %.0f us "
-              "(budget 1000 us; emulated CPU)\n",
-              static_cast<long>(ok), static_cast<long>(dropped), median_us, worst_us);
+  std::printf("EAGAIN: %ld sent, %ld dropped, write() median %.0f us, slowest %.0f us, "
+              "all 400 %.0f us (budget 1000 us; emulated CPU)\n",
+              static_cast<long>(ok), static_cast<long>(dropped), median_us, worst_us, last_burst_us);
 }
 
 TEST(SocketCan, InterfaceDownIsReportedAndRecovered) {

@@ -205,6 +205,7 @@ WriteResult SocketCanTransport::write(const CanFrame& frame) {
   for (int attempt = 0;; ++attempt) {
     const ssize_t n = ::write(fd_, &cf, sizeof cf);
     if (n == static_cast<ssize_t>(sizeof cf)) {
+      no_wait_until_ns_ = 0;
       ++counters_.frames_written;
       return WriteResult::kOk;
     }
@@ -213,7 +214,11 @@ WriteResult SocketCanTransport::write(const CanFrame& frame) {
     if (e == EAGAIN || e == ENOBUFS) {
       now = monoNs();
       const std::int64_t left = deadline - now;
-      if (attempt < config_.max_retries && left > 0) {
+      // After a drop, frames written right behind it (the rest of a publish,
+      // other axes) try once without waiting: the budget bounds the caller's
+      // stall per burst, not per frame.
+      const bool may_wait = now >= no_wait_until_ns_;
+      if (may_wait && attempt < config_.max_retries && left > 0) {
         ++counters_.write_retries;
         if (e == EAGAIN) {
           // Socket send buffer full: it drains as frames leave; wait for that.
@@ -229,6 +234,7 @@ WriteResult SocketCanTransport::write(const CanFrame& frame) {
         continue;
       }
       error_ = std::string("transmit queue full (") + std::strerror(e) + "), frame dropped";
+      no_wait_until_ns_ = now + std::int64_t{config_.retry_budget_us} * 1000;
       ++counters_.frames_dropped;
       return WriteResult::kDropped;
     }

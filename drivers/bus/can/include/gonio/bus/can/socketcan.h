@@ -8,6 +8,9 @@
 // interface's transmit queue), then drops the frame and counts it. While the
 // controller is bus-off or the interface is down, frames are dropped at once
 // (a stale angle must not wait in a queue and go out after recovery).
+// After a drop, writes that follow within retry_budget_us of the last drop
+// try once without waiting (until one succeeds), so a burst of frames into a
+// full queue stalls the caller ~retry_budget_us in total, not per frame.
 // Recovery: the kernel's CAN_ERR_RESTARTED error frame (set `restart-ms` on
 // the interface), or a check of the interface flags (up and running) every
 // probe_interval_ms; an interface that disappears (USB adapter unplugged) is
@@ -71,6 +74,7 @@ class SocketCanTransport final : public CanTransport {
   BusState state_ = BusState::kActive;
   bool need_reopen_ = false;
   std::int64_t next_probe_ns_ = 0;  // CLOCK_MONOTONIC
+  std::int64_t no_wait_until_ns_ = 0;  // CLOCK_MONOTONIC; see write()
   std::uint64_t rx_ovfl_base_ = 0;  // overflows counted on sockets closed before
   CanCounters counters_;
   std::string error_;
