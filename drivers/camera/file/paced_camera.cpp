@@ -39,6 +39,7 @@ bool PacedCamera::start() {
     stats_ = {};
     error_.clear();
     stopping_ = false;
+    started_ = false;
   }
   std::string why;
   if (!open(&why)) {
