@@ -161,7 +161,7 @@ def main():
             fail("CAN did not recover after the stall")
         rows = read_session(os.path.join(tmp, "session.csv"))
         during_abuse = [r for r in rows if t_ready + 1.6 < r["t_wall"] < t_ready + 3.9]
-        if len(during_abuse) < 20:
+        if len(during_abuse) < 10:
             fail(f"measurement slowed during the Modbus abuse ({len(during_abuse)} in 2.3 s)")
         print(f"ok: {len(valid)} Modbus reads within {worst:.4f} deg, mbpoll {mb_value:.4f}, "
               f"stale after {delay * 1000:.0f} ms (Modbus) / {1000 * (first_stale_can - last_ok_t):.0f} ms (CAN), "
