@@ -161,6 +161,20 @@ TEST(FolderCamera, MissingFolderNamesThePath) {
   EXPECT_EQ(cam->next(&f, milliseconds(1)), FrameStatus::kError);
 }
 
+TEST(FolderCamera, FailedRestartIsAnErrorNotTheOldEnd) {
+  TempDir dir;
+  writeImages(dir, {"0.png"});
+  CameraConfig c = folderConfig(dir);
+  auto cam = makeCamera(c);
+  ASSERT_TRUE(cam->start());
+  cam->stop();
+  std::filesystem::remove(dir.file("0.png"));
+  EXPECT_FALSE(cam->start());
+  Frame f;
+  EXPECT_EQ(cam->next(&f, milliseconds(1)), FrameStatus::kError);
+  EXPECT_NE(cam->error().find("holds no PNG or JPEG images"), std::string::npos) << cam->error();
+}
+
 TEST(FolderCamera, FolderWithoutImagesIsRefused) {
   TempDir dir;
   std::ofstream(dir.file("readme.txt")) << "x";

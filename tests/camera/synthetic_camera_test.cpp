@@ -177,6 +177,38 @@ TEST(SyntheticCamera, RingServesPrerenderedAnglesInOrderAsFastAsPossible) {
             0);
 }
 
+TEST(SyntheticCamera, FrameTimesItCannotRenderInTimeAreMissedNotMislabelled) {
+  CameraConfig c = gonio::test::syntheticConfig(false);  // ~25-35 ms per render
+  c.fps = 500;
+  c.synthetic.time_origin = "epoch";
+  auto cam = makeCamera(c);
+  ASSERT_TRUE(cam->start()) << cam->error();
+  for (const Frame& f : grab(*cam, 4))
+    EXPECT_EQ(f.truth_angle_deg, c.synthetic.trajectory.angleDeg(f.t_capture_wall_ns * 1e-9));
+  EXPECT_GT(cam->stats().frames_missed, 10u);
+}
+
+TEST(SyntheticCamera, GridCacheStaysWithinItsBound) {
+  CameraConfig c = gonio::test::syntheticConfig();
+  c.fps = 100;
+  c.synthetic.mode = "grid";
+  c.synthetic.grid_step_deg = 1;
+  c.synthetic.cache_frames = 2;
+  c.synthetic.trajectory.kind = "steps";
+  c.synthetic.trajectory.step_angles_deg = {0, 5, 10};
+  c.synthetic.trajectory.hold_s = 0.02;
+  auto cam = makeCamera(c);
+  ASSERT_TRUE(cam->start()) << cam->error();
+  // cycling through 3 angles with room for 2: every image is still its angle's
+  for (const Frame& f : grab(*cam, 12)) {
+    const auto key = std::llround(f.truth_angle_deg);
+    EXPECT_EQ(cv::norm(f.image, renderAt(c, f.truth_angle_deg, c.synthetic.render.seed + key).image,
+                       cv::NORM_INF),
+              0)
+        << f.truth_angle_deg;
+  }
+}
+
 TEST(SyntheticCamera, InvalidSceneIsRefusedWithReason) {
   CameraConfig c = gonio::test::syntheticConfig();
   c.synthetic.target.cols = 0;

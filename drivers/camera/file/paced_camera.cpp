@@ -202,7 +202,7 @@ FrameStatus PacedCamera::next(Frame* frame, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
   if (!running_) {
     if (started_) return FrameStatus::kEnd;
-    error_ = "camera " + config_.id + " is not started";
+    if (error_.empty()) error_ = "camera " + config_.id + " is not started";  // else start()'s
     return FrameStatus::kError;
   }
   const FaultInjection& faults = config_.faults;
