@@ -7,6 +7,7 @@
 #include <cstring>
 #include <map>
 #include <random>
+#include <string>
 
 #include "gonio/app/scenes.h"
 #include "gonio/vision/angle_estimator.h"
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
   const double edges[] = {1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 1e9};
   struct Bin { int n = 0, ok = 0; double max_err = 0, sum2 = 0, sum_sigma2 = 0; };
   std::map<int, Bin> bins;
+  std::map<std::string, int> no_ratio;  // frames that never reached the check, by status
+  int total = 0;
   std::mt19937_64 rng(5);
   for (const char* placement : {"edge-on", "oblique"}) {
     auto s = app::makeScene(placement, app::nominalTarget(), "mild");
@@ -42,7 +45,11 @@ int main(int argc, char** argv) {
       std::vector<Eigen::Vector2d> uv;
       for (const Corner& cr : detectCorners(f.image)) uv.push_back(cr.uv);
       const AngleResult r = est.estimate(uv);
-      if (r.d_ratio <= 0) continue;
+      ++total;
+      if (r.d_ratio <= 0) {  // refused before the eligibility check: no grid ratio
+        ++no_ratio[angleStatusName(r.status)];
+        continue;
+      }
       int b = 0;
       while (r.d_ratio > edges[b + 1]) ++b;
       Bin& bin = bins[b];
@@ -64,5 +71,10 @@ int main(int argc, char** argv) {
                 bin.ok ? std::sqrt(bin.sum2 / bin.ok) : 0.0,
                 bin.ok ? std::sqrt(bin.sum_sigma2 / bin.ok) * 180 / M_PI : 0.0);
   }
+  int n_none = 0;
+  std::string why;
+  for (const auto& [st, n] : no_ratio) n_none += n, why += " " + st + " " + std::to_string(n);
+  std::printf("\n%d of %d frames refused before the eligibility check (no d_max / d_min, not in the table)%s%s\n",
+              n_none, total, n_none ? ":" : "", why.c_str());
   return 0;
 }
