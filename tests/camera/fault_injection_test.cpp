@@ -40,8 +40,9 @@ std::vector<Call> run(Camera& cam, double for_s, milliseconds timeout) {
     const auto t = std::chrono::steady_clock::now();
     const FrameStatus s = cam.next(&f, timeout);
     const double took = secondsSince(t);
-    calls.push_back({s, s == FrameStatus::kOk ? (f.t_capture_mono_ns - first_ns) * 1e-9 : secondsSince(t0),
-                     took});
+    const double at_s =
+        s == FrameStatus::kOk ? (f.t_capture_mono_ns - first_ns) * 1e-9 : secondsSince(t0);
+    calls.push_back({s, at_s, took});
   }
   return calls;
 }

@@ -214,8 +214,9 @@ std::string pacedRun(const TempDir& dir) {
   std::vector<double> dev_ms;
   for (double r : residual_ms) dev_ms.push_back(std::abs(r - median));
   std::sort(dev_ms.begin(), dev_ms.end());
-  if (dev_ms[dev_ms.size() / 2] > 1.0) why << "median deviation " << dev_ms[dev_ms.size() / 2] << " ms; ";
-  if (dev_ms[dev_ms.size() * 9 / 10] > 5.0) why << "90th percentile " << dev_ms[dev_ms.size() * 9 / 10] << " ms; ";
+  const double median_dev = dev_ms[dev_ms.size() / 2], p90_dev = dev_ms[dev_ms.size() * 9 / 10];
+  if (median_dev > 1.0) why << "median deviation " << median_dev << " ms; ";
+  if (p90_dev > 5.0) why << "90th percentile " << p90_dev << " ms; ";
   // 1 s at 50 fps spans 50 frame times, and delivers 51 frames within a few %
   // (minus those a starved thread missed, which are counted).
   if (std::abs(slot.back() - 50) > 1) why << "the frames span " << slot.back() << " frame times; ";
@@ -228,7 +229,8 @@ std::string pacedRun(const TempDir& dir) {
   clock_gettime(CLOCK_MONOTONIC, &mono);
   clock_gettime(CLOCK_REALTIME, &wall);
   const double offset_now_ns = (wall.tv_sec - mono.tv_sec) * 1e9 + (wall.tv_nsec - mono.tv_nsec);
-  if (std::abs(static_cast<double>(f.t_capture_wall_ns - f.t_capture_mono_ns) - offset_now_ns) > 5e6)
+  const double offset_frame_ns = static_cast<double>(f.t_capture_wall_ns - f.t_capture_mono_ns);
+  if (std::abs(offset_frame_ns - offset_now_ns) > 5e6)
     why << "wall stamp is not CLOCK_REALTIME; ";
   return why.str();
 }

@@ -137,7 +137,8 @@ TEST(SyntheticCamera, DetectedCornersSitOnTheTruthAnglesProjection) {
     on_truth += nearest(k.uv, truth) < 0.3;
     on_off += nearest(k.uv, off) < 0.3;
   }
-  const int visible = static_cast<int>(std::count(truth.visible.begin(), truth.visible.end(), true));
+  const int visible =
+      static_cast<int>(std::count(truth.visible.begin(), truth.visible.end(), true));
   EXPECT_GE(on_truth, visible * 9 / 10) << corners.size() << " corners, " << visible << " visible";
   EXPECT_LT(on_off, visible / 4);
 }

@@ -53,7 +53,8 @@ bool FolderCamera::open(std::string* why) {
   }
   for (const auto& entry : it) {
     std::error_code fe;
-    if (entry.is_regular_file(fe) && isImageName(entry.path())) files_.push_back(entry.path().string());
+    if (entry.is_regular_file(fe) && isImageName(entry.path()))
+      files_.push_back(entry.path().string());
   }
   std::sort(files_.begin(), files_.end());  // byte-wise, as the gonio command line does
   if (files_.empty()) {

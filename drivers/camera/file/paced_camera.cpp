@@ -115,7 +115,8 @@ void PacedCamera::captureLoop() {
   const std::int64_t stall_end =
       faults.stall_at_s ? stall_begin + std::llround(faults.stall_for_s * 1e9) : kNever;
   auto due = [&](std::int64_t k) {
-    return start_mono_ns_ + static_cast<std::int64_t>(std::llround(static_cast<double>(k) * period_ns));
+    return start_mono_ns_ +
+           static_cast<std::int64_t>(std::llround(static_cast<double>(k) * period_ns));
   };
   // The first frame index due at or after t.
   auto firstAtOrAfter = [&](std::int64_t t) {

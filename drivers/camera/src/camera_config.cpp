@@ -59,7 +59,9 @@ std::string SyntheticConfig::validate() const {
     w.push_back("synthetic: render blur and noise must be 0 or more, exposure above 0");
   const std::uint64_t image_bytes = static_cast<std::uint64_t>(std::max(camera.width, 0)) *
                                     static_cast<std::uint64_t>(std::max(camera.height, 0));
-  auto fits = [&](int n) { return image_bytes * static_cast<std::uint64_t>(n) <= kMaxSyntheticImageBytes; };
+  auto fits = [&](int n) {
+    return image_bytes * static_cast<std::uint64_t>(n) <= kMaxSyntheticImageBytes;
+  };
   if (mode == "grid") {
     if (!(grid_step_deg > 0) || !std::isfinite(grid_step_deg))
       w.push_back("synthetic: grid_step_deg must be above 0 (got " + str(grid_step_deg) + ")");
