@@ -4,14 +4,17 @@
 //
 // Pacing: frame k is due at t_start + k / fps on the monotonic clock (no drift);
 // the capture thread waits on a condition variable until then (stop() wakes it).
-// If making a frame takes longer than a frame period, the frame times it could
-// not fill are skipped (CameraStats::frames_missed). A consumer that falls more
+// A frame whose time is less than half a period past is still captured (late);
+// if making a frame takes longer than that, the frame times it could not fill
+// are skipped (CameraStats::frames_missed). A consumer that falls more
 // than buffer_frames behind loses the oldest frames (frames_dropped), as with a
 // live camera. With as_fast_as_possible there is no schedule: the thread makes
 // the next frame as soon as the buffer has room, and nothing is ever dropped.
 //
 // Thread safety: one thread calls next(); stop() may be called from any thread
 // (a next() waiting at the time returns kEnd). start()/stop() are not reentrant.
+// next() before start(), or after a failed start(), is kError; after stop(), kEnd.
+// Derived classes call stop() in their destructor (the thread calls make()).
 #pragma once
 
 #include <condition_variable>
