@@ -2,11 +2,12 @@
 //   angle from points (Algorithm 1), full measurement of a rendered image
 //   (corner detection + Algorithm 1) at 640x480 and 1280x960, axis
 //   calibration with m = 16 views.
-//   build/bin/speed [--benchmark_filter=...]
+//   build/bin/speed [--benchmark_filter=...]   (one core: cv::setNumThreads(1))
 // Images are rendered once per benchmark (outside the timed loop) from the
 // "dong" placement with blur 0.8 px and noise 2 grey levels.
 #include <benchmark/benchmark.h>
 
+#include <opencv2/core.hpp>
 #include <random>
 
 #include "gonio/app/scenes.h"
@@ -124,4 +125,15 @@ BENCHMARK(BM_AxisCalibration16)->Arg(0)->Arg(1)->ArgName("intrinsics_known")->Un
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// One core, as the goals are stated: OpenCV's own thread pool (used by the
+// filters inside detectCorners and renderTarget) is switched off. "CPU" is the
+// benchmark thread's CPU time, so with the pool on it would leave the workers'
+// time out.
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
