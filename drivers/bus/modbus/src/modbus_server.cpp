@@ -126,7 +126,8 @@ std::string ModbusServerConfig::validate() const {
   if (word_order != "ABCD" && word_order != "CDAB")
     return "modbus word_order must be \"ABCD\" (high word first) or \"CDAB\", not \"" +
            word_order + "\"";
-  if (num_axes < 1 || num_axes > 16) return "modbus serves 1..16 axes, not " + std::to_string(num_axes);
+  if (num_axes < 1 || num_axes > 16)
+    return "modbus serves 1..16 axes, not " + std::to_string(num_axes);
   if (stale_timeout_ms < 1 || stale_timeout_ms > 60000)
     return "modbus stale_timeout_ms must be in 1..60000 ms";
   if (unit_id < 1 || unit_id > 247)
@@ -135,7 +136,8 @@ std::string ModbusServerConfig::validate() const {
     in_addr a{};
     if (inet_pton(AF_INET, tcp_address.c_str(), &a) != 1)
       return "modbus tcp address \"" + tcp_address + "\" is not an IPv4 address like 127.0.0.1";
-    if (tcp_port < 0 || tcp_port > 65535) return "modbus tcp port must be in 1..65535 (502 standard)";
+    if (tcp_port < 0 || tcp_port > 65535)
+      return "modbus tcp port must be in 0..65535 (502 is the standard, 0 = any free port)";
     if (max_clients < 1 || max_clients > 256) return "modbus max_clients must be in 1..256";
     if (idle_timeout_ms < 0) return "modbus idle_timeout_ms must be >= 0 (0 = never)";
     if (request_timeout_ms < 10 || request_timeout_ms > 60000)
@@ -216,7 +218,8 @@ struct ModbusServer::Impl {
       slots[i].load(i, &snaps[i]);
       std::uint16_t* block = map->tab_input_registers + i * reg::kStride;
       encodeAxisBlock(snaps[i], i, now, config.stale_timeout_ms, order, block);
-      std::memcpy(map->tab_registers + i * reg::kStride, block, reg::kStride * sizeof(std::uint16_t));
+      std::memcpy(map->tab_registers + i * reg::kStride, block,
+                  reg::kStride * sizeof(std::uint16_t));
     }
   }
 
@@ -263,7 +266,8 @@ struct ModbusServer::Impl {
     if (broadcast) {  // RTU broadcast: writes apply, nothing is answered
       return true;
     }
-    if (c.exception != 0) return modbus_reply_exception(ctx, adu, static_cast<unsigned>(c.exception)) >= 0;
+    if (c.exception != 0)
+      return modbus_reply_exception(ctx, adu, static_cast<unsigned>(c.exception)) >= 0;
     if (c.reads) refreshImage();
     return modbus_reply(ctx, adu, adu_len, map) >= 0;
   }
@@ -285,7 +289,10 @@ struct ModbusServer::Impl {
                (errno == EACCES ? " (ports below 1024 need root or CAP_NET_BIND_SERVICE)" : ""));
       return false;
     }
-    if (::listen(listen_fd, kTcpBacklog) != 0) return setError(errnoText("modbus tcp listen " + where)), false;
+    if (::listen(listen_fd, kTcpBacklog) != 0) {
+      setError(errnoText("modbus tcp listen " + where));
+      return false;
+    }
     socklen_t len = sizeof a;
     getsockname(listen_fd, reinterpret_cast<sockaddr*>(&a), &len);
     bound_port = ntohs(a.sin_port);
@@ -375,7 +382,8 @@ struct ModbusServer::Impl {
       pfds.push_back({wake_fd, POLLIN, 0});
       pfds.push_back({listen_fd, POLLIN, 0});
       for (const Client& c : clients) pfds.push_back({c.fd, POLLIN, 0});
-      const int timeout_ms = static_cast<int>(std::max<std::int64_t>(0, (next - now + 999999) / 1000000));
+      const int timeout_ms =
+          static_cast<int>(std::max<std::int64_t>(0, (next - now + 999999) / 1000000));
       const int rc = ::poll(pfds.data(), pfds.size(), timeout_ms);
       if (rc < 0 && errno != EINTR) {
         setError(errnoText("modbus tcp poll"));

@@ -79,7 +79,10 @@ void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,
   std::int32_t milli = kNoMilliAngle;
   if (std::isfinite(m.angle_deg)) {
     const double x = std::round(m.angle_deg * 1000.0);
-    milli = x >= INT32_MAX ? INT32_MAX : x <= INT32_MIN + 1.0 ? INT32_MIN + 1 : static_cast<std::int32_t>(x);
+    // INT32_MIN is kept for "no value".
+    milli = x >= INT32_MAX         ? INT32_MAX
+            : x <= INT32_MIN + 1.0 ? INT32_MIN + 1
+                                   : static_cast<std::int32_t>(x);
   }
   putU32(block + reg::kAngleMilliI32, static_cast<std::uint32_t>(milli), order);
   putF32(block + reg::kRateF32, static_cast<float>(m.rate_deg_s), order);
@@ -97,7 +100,8 @@ void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,
   block[reg::kStaleTimeoutMs] = static_cast<std::uint16_t>(std::clamp(stale_timeout_ms, 0, 65535));
   block[reg::kCommandsAccepted] = a.commands_accepted;
   block[reg::kTareCommand] = 0;
-  block[reg::kDirection] = static_cast<std::uint16_t>(static_cast<std::int16_t>(a.settings.direction));
+  block[reg::kDirection] =
+      static_cast<std::uint16_t>(static_cast<std::int16_t>(a.settings.direction));
   putF32(block + reg::kTareOffsetF32, static_cast<float>(a.settings.tare_offset_deg), order);
   block[reg::kEnable] = a.settings.enabled ? 1 : 0;
 }

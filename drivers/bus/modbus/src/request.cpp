@@ -20,7 +20,8 @@ int checkRead(int address, int count, int max_count, int nb_registers) {
 
 std::vector<std::uint16_t> wordsAt(const std::uint8_t* p, int count) {
   std::vector<std::uint16_t> w(static_cast<std::size_t>(count));
-  for (int i = 0; i < count; ++i) w[static_cast<std::size_t>(i)] = static_cast<std::uint16_t>(u16At(p + 2 * i));
+  for (int i = 0; i < count; ++i)
+    w[static_cast<std::size_t>(i)] = static_cast<std::uint16_t>(u16At(p + 2 * i));
   return w;
 }
 
@@ -50,7 +51,8 @@ PduCheck checkPdu(const std::uint8_t* pdu, int pdu_len, int num_axes, WordOrder 
       if (count < 1 || count > 123 || bytes != 2 * count || pdu_len != 6 + bytes)
         return fail(kExIllegalValue);
       const auto w = wordsAt(pdu + 6, count);
-      c.exception = decodeHoldingWrite(u16At(pdu + 1), w.data(), count, num_axes, order, &c.commands);
+      c.exception =
+          decodeHoldingWrite(u16At(pdu + 1), w.data(), count, num_axes, order, &c.commands);
       return c;
     }
     case kFcWriteRead: {
