@@ -176,6 +176,23 @@ TEST(ModbusServer, WritesBecomeCommandsAndShowInTheSettingsRegisters) {
   EXPECT_EQ(r[reg::kEnable], 0);
 }
 
+TEST(ModbusServer, WriteAndReadInOneRequestReadsTheNewSettings) {
+  gm::ModbusServer server(tcpConfig());
+  ASSERT_TRUE(server.start()) << server.error();
+  ModbusClient c(server.boundPort());
+  const std::uint16_t minus_one = 0xFFFF;
+  std::uint16_t r[reg::kUsed];
+  ASSERT_EQ(modbus_write_and_read_registers(c.ctx, reg::kDirection, 1, &minus_one, 0, reg::kUsed, r),
+            reg::kUsed)
+      << modbus_strerror(errno);
+  EXPECT_EQ(r[reg::kDirection], 0xFFFF);
+  EXPECT_EQ(r[reg::kCommandsAccepted], 1);
+  const auto cmds = server.takeCommands();
+  ASSERT_EQ(cmds.size(), 1u);
+  EXPECT_EQ(cmds[0].kind, gm::CommandKind::kSetDirection);
+  EXPECT_EQ(cmds[0].value, -1);
+}
+
 TEST(ModbusServer, BadRequestsGetExceptionsAndTheConnectionStays) {
   gm::ModbusServer server(tcpConfig());
   ASSERT_TRUE(server.start()) << server.error();
