@@ -2,7 +2,9 @@
 to it over stdin/stdout, decode registers, run test_* functions.
 
 Each test script is run by CTest as `python3 test_X.py PATH/modbus_test_server`
-and exits 0 (all passed), 1 (a failure) or 77 (a client tool is missing).
+and exits 0 (all passed) or 1 (a failure). A missing client tool is a
+failure too: the real peers are the point of these tests, and
+scripts/install-deps.sh installs them.
 The functions are named test_* so pytest can collect them too (then the
 server path comes from $MODBUS_TEST_SERVER)."""
 
@@ -30,8 +32,9 @@ STATUS_OK, STATUS_NO_TARGET, STATUS_CAMERA_FAULT, STATUS_STALE = 1, 2, 16, 32
 
 
 def skip(reason):
-    print("SKIP: " + reason)
-    sys.exit(SKIP)
+    # Named skip for history; a missing peer fails (STYLE.md: loopback peers never skip).
+    print("FAIL: " + reason + " (scripts/install-deps.sh installs it)")
+    sys.exit(1)
 
 
 def require_pymodbus(serial=False):
