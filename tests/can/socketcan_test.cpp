@@ -247,6 +247,29 @@ TEST(SocketCan, CommandFromCansendArrivesWithKernelTimestamp) {
               (rx->t_rx_wall_ns - before) / 1e6);
 }
 
+TEST(SocketCan, ReceiveQueueOverflowIsCounted) {
+  SocketCanConfig sc;
+  sc.rx_ids = {0x128};
+  auto t = openVcan(sc);
+  ASSERT_TRUE(t);
+  RawSocket flooder;
+  // Far more than the default receive buffer holds while nobody reads.
+  for (int i = 0; i < 3000; ++i) ASSERT_TRUE(flooder.send(0x128, {0x01, 0xFE}));
+  int received = 0;
+  while (t->receive()) ++received;
+  EXPECT_GT(received, 0);
+  EXPECT_LT(received, 3000);
+  // The kernel reports its drop count with the next frame queued after them.
+  ASSERT_TRUE(flooder.send(0x128, {0x01, 0xFE}));
+  pollfd p{t->receiveFd(), POLLIN, 0};
+  ASSERT_EQ(poll(&p, 1, 5000), 1);
+  ASSERT_TRUE(t->receive());
+  EXPECT_EQ(t->counters().rx_overflows + received, 3000u)
+      << "every frame is either received or counted as dropped by the kernel";
+  std::printf("receive queue: %d received, %llu counted as kernel drops\n", received,
+              static_cast<unsigned long long>(t->counters().rx_overflows));
+}
+
 TEST(SocketCan, ErrorFramesDriveBusOffAndRecovery) {
   SocketCanConfig sc;
   sc.probe_interval_ms = 60000;  // recovery here only through the kernel's RESTARTED frame

@@ -36,7 +36,8 @@ struct CanCounters {
   std::uint64_t bus_off_events = 0;   // transitions into kBusOff
   std::uint64_t error_frames = 0;     // CAN error frames received
   std::uint64_t frames_received = 0;  // data frames handed out by receive()
-  std::uint64_t rx_overflows = 0;     // frames the kernel dropped on our receive queue (SO_RXQ_OVFL)
+  std::uint64_t rx_overflows = 0;     // frames the kernel dropped on our receive queue
+                                      // (SO_RXQ_OVFL: known when the next frame arrives)
   std::uint64_t reopens = 0;          // successful re-opens after the interface went away
 };
 
