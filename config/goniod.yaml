@@ -66,4 +66,7 @@ outputs:
     address: 127.0.0.1                            # 0.0.0.0 to serve the network
     port: 1502                                    # the Modbus standard port is 502 (needs root or CAP_NET_BIND_SERVICE)
     word_order: ABCD                              # ABCD | CDAB; config/modbus-map.md
+    max_clients: 32                               # more connections are refused
+    idle_timeout_ms: 60000                        # a silent client is closed after this
+    request_timeout_ms: 1000                      # a half-sent request is dropped after this
     # rtu: rtu_device: /dev/ttyUSB0, rtu_baud: 19200, rtu_parity: E, unit_id: 1

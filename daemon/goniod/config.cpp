@@ -279,6 +279,7 @@ app::Result<DaemonConfig> loadConfig(const std::string& path) {
       m.get("port", &mb.server.tcp_port);
       m.get("max_clients", &mb.server.max_clients);
       m.get("idle_timeout_ms", &mb.server.idle_timeout_ms);
+      m.get("request_timeout_ms", &mb.server.request_timeout_ms);
       m.get("rtu_device", &mb.server.rtu_device);
       m.get("rtu_baud", &mb.server.rtu_baud);
       m.get("rtu_parity", &mb.server.rtu_parity);
