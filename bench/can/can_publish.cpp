@@ -50,7 +50,8 @@ void timed(benchmark::State& state, F publish) {
     const auto t0 = std::chrono::steady_clock::now();
     publish(sample(i++));
     const auto t1 = std::chrono::steady_clock::now();
-    if (us.size() < us.capacity()) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    if (us.size() < us.capacity())
+      us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   std::sort(us.begin(), us.end());
   if (us.empty()) return;

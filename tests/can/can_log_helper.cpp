@@ -101,12 +101,10 @@ int main(int argc, char** argv) {
         num(m.sigma_deg).c_str(), m.points, m.status);
   }
   // The command frames a bench would send (CMD is in the DBC too).
-  const CanCommand commands[] = {{0, CanCommand::Code::kTare, 0.0},
-                                 {1, CanCommand::Code::kTare, -12.3456},
-                                 {2, CanCommand::Code::kClearTare, 0.0},
-                                 {3, CanCommand::Code::kEnable, 0.0},
-                                 {3, CanCommand::Code::kDisable, 0.0},
-                                 {0, CanCommand::Code::kTare, 180.0}};
+  const CanCommand commands[] = {
+      {0, CanCommand::Code::kTare, 0.0},      {1, CanCommand::Code::kTare, -12.3456},
+      {2, CanCommand::Code::kClearTare, 0.0}, {3, CanCommand::Code::kEnable, 0.0},
+      {3, CanCommand::Code::kDisable, 0.0},   {0, CanCommand::Code::kTare, 180.0}};
   for (const CanCommand& c : commands) {
     const CanFrame f = enc.encodeCommand(c);
     if (!enc.decodeCommand(f)) return 1;

@@ -127,7 +127,8 @@ TEST(CandumpLog, UnopenableFileIsAClearError) {
   c.path = "/nonexistent-dir/gonio/out.log";
   std::string err;
   EXPECT_EQ(CandumpLogWriter::open(c, &err), nullptr);
-  EXPECT_NE(err.find("cannot open candump log '/nonexistent-dir/gonio/out.log'"), std::string::npos) << err;
+  EXPECT_NE(err.find("cannot open candump log '/nonexistent-dir/gonio/out.log'"), std::string::npos)
+      << err;
   EXPECT_NE(err.find("No such file or directory"), std::string::npos) << err;
 
   c.path = tempDir();  // a directory
@@ -160,7 +161,7 @@ TEST(CandumpLog, RotatesAtTheSizeBound) {
   const std::size_t line = CandumpLogWriter::formatLine(f, 0, "can0").size();  // 46 bytes
   const std::size_t per_file = 4096 / line;
   for (std::size_t i = 0; i < per_file + 3; ++i) ASSERT_EQ(w->write(f), WriteResult::kOk);
-  struct stat st{};
+  struct stat st {};
   ASSERT_EQ(stat((c.path + ".1").c_str(), &st), 0) << "no rotated file";
   EXPECT_EQ(static_cast<std::size_t>(st.st_size), per_file * line);
   ASSERT_EQ(stat(c.path.c_str(), &st), 0);

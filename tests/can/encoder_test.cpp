@@ -56,8 +56,8 @@ TEST(CanEncoder, RoundTripsEverySignal) {
   const CanFrame& r = frames[1];
   EXPECT_EQ(r.id, 0x121u);
   EXPECT_NEAR(sle(r, 0, 3) * kRateLsbDegS, 3.1415, 0.5 * kRateLsbDegS);
-  EXPECT_EQ(le(r, 3, 2), 21u);       // 0.0021 deg / 0.0001
-  EXPECT_EQ(le(r, 5, 2), 235u);      // 2.345678 ms / 0.01 ms, rounded
+  EXPECT_EQ(le(r, 3, 2), 21u);   // 0.0021 deg / 0.0001
+  EXPECT_EQ(le(r, 5, 2), 235u);  // 2.345678 ms / 0.01 ms, rounded
   EXPECT_EQ(r.data[7], 1234 % 256);
 
   const CanFrame& t = frames[2];
@@ -77,7 +77,7 @@ TEST(CanEncoder, OptionalFramesCanBeLeftOut) {
 
 TEST(CanEncoder, AngleWrapsIntoHalfOpenRange) {
   EXPECT_EQ(angleToRaw(180.0), 1800000);
-  EXPECT_EQ(angleToRaw(-180.0), 1800000);  // (-180, 180]: -180 reads +180
+  EXPECT_EQ(angleToRaw(-180.0), 1800000);      // (-180, 180]: -180 reads +180
   EXPECT_EQ(angleToRaw(-179.99999), 1800000);  // rounds to -180.0000, which reads +180
   EXPECT_EQ(angleToRaw(179.9999), 1799999);
   EXPECT_EQ(angleToRaw(-179.9999), -1799999);
@@ -126,8 +126,9 @@ TEST(CanEncoder, OkNeedsValidAndNoFaultBit) {
   Measurement m = goodMeasurement();
   m.valid = false;
   EXPECT_EQ(le(enc.encode(m)[0], 4, 2) & kStatusOk, 0u);
-  for (std::uint16_t fault : {kStatusNoTarget, kStatusIneligible, kStatusCalibrationMissing,
-                              kStatusCameraFault, kStatusStale, kStatusUncertain, kStatusDisabled}) {
+  for (std::uint16_t fault :
+       {kStatusNoTarget, kStatusIneligible, kStatusCalibrationMissing, kStatusCameraFault,
+        kStatusStale, kStatusUncertain, kStatusDisabled}) {
     m = goodMeasurement();
     m.status = kStatusOk | fault;
     const std::uint64_t st = le(enc.encode(m)[0], 4, 2);
@@ -188,7 +189,8 @@ TEST(CanEncoder, IdsFollowBaseStrideAndWidth) {
   f = CanEncoder(c).encode(m);
   EXPECT_TRUE(f[0].extended);
   EXPECT_EQ(f[0].id, 0x18FF1040u);
-  EXPECT_EQ(CanEncoder(c).commandIds(), (std::vector<std::uint32_t>{0x18FF1008, 0x18FF1028, 0x18FF1048}));
+  EXPECT_EQ(CanEncoder(c).commandIds(),
+            (std::vector<std::uint32_t>{0x18FF1008, 0x18FF1028, 0x18FF1048}));
 }
 
 TEST(CanEncoder, AxisOutsideTheConfigGivesNoFrames) {
@@ -254,18 +256,24 @@ TEST(CanCommand, RejectsGarbage) {
     mutate(f);
     return !enc.decodeCommand(f).has_value();
   };
-  EXPECT_TRUE(bad([](CanFrame& f) { f.id = 0x120; }));           // a data frame id
-  EXPECT_TRUE(bad([](CanFrame& f) { f.id = 0x148; }));           // axis 2 does not exist
-  EXPECT_TRUE(bad([](CanFrame& f) { f.id = 0x028; }));           // below base
-  EXPECT_TRUE(bad([](CanFrame& f) { f.extended = true; }));      // wrong id width
-  EXPECT_TRUE(bad([](CanFrame& f) { f.data[1] = 0x00; }));       // check byte
-  EXPECT_TRUE(bad([](CanFrame& f) { f.data[0] = 9; f.data[1] = 0xF6; }));  // unknown code
-  EXPECT_TRUE(bad([](CanFrame& f) { f.data[0] = 0; f.data[1] = 0xFF; }));  // code 0
+  EXPECT_TRUE(bad([](CanFrame& f) { f.id = 0x120; }));       // a data frame id
+  EXPECT_TRUE(bad([](CanFrame& f) { f.id = 0x148; }));       // axis 2 does not exist
+  EXPECT_TRUE(bad([](CanFrame& f) { f.id = 0x028; }));       // below base
+  EXPECT_TRUE(bad([](CanFrame& f) { f.extended = true; }));  // wrong id width
+  EXPECT_TRUE(bad([](CanFrame& f) { f.data[1] = 0x00; }));   // check byte
+  EXPECT_TRUE(bad([](CanFrame& f) {
+    f.data[0] = 9;
+    f.data[1] = 0xF6;
+  }));  // unknown code
+  EXPECT_TRUE(bad([](CanFrame& f) {
+    f.data[0] = 0;
+    f.data[1] = 0xFF;
+  }));  // code 0
   EXPECT_TRUE(bad([](CanFrame& f) { f.dlc = 1; }));
   EXPECT_TRUE(bad([](CanFrame& f) { f.dlc = 0; }));
   EXPECT_TRUE(bad([](CanFrame& f) { f.dlc = 4; }));
-  EXPECT_TRUE(bad([](CanFrame& f) { f.data[7] = 1; }));          // reserved byte
-  EXPECT_TRUE(bad([](CanFrame& f) { f.data[2] = 1; }));          // reference on a non-tare
+  EXPECT_TRUE(bad([](CanFrame& f) { f.data[7] = 1; }));  // reserved byte
+  EXPECT_TRUE(bad([](CanFrame& f) { f.data[2] = 1; }));  // reference on a non-tare
   CanFrame tare = enc.encodeCommand({0, CanCommand::Code::kTare, 0});
   tare.data[5] = 0x7F;  // reference far beyond 180 deg
   EXPECT_FALSE(enc.decodeCommand(tare));
@@ -287,7 +295,8 @@ TEST(CanEncoderConfig, DefaultsAreValid) { EXPECT_EQ(CanEncoderConfig{}.validate
 TEST(CanEncoderConfig, ExplainsWhatIsWrong) {
   CanEncoderConfig c;
   c.base_id = 0x800;
-  EXPECT_NE(c.validate().find("base_id 0x800 does not fit an 11-bit standard id"), std::string::npos)
+  EXPECT_NE(c.validate().find("base_id 0x800 does not fit an 11-bit standard id"),
+            std::string::npos)
       << c.validate();
   c.extended_ids = true;
   EXPECT_EQ(c.validate(), "");
@@ -319,9 +328,9 @@ TEST(CanDbc, ShippedFileMatchesTheEncoder) {
   ASSERT_TRUE(in) << "config/gonio.dbc missing";
   std::stringstream ss;
   ss << in.rdbuf();
-  EXPECT_EQ(ss.str(), makeDbc(c))
-      << "config/gonio.dbc is out of date: regenerate it with\n  "
-      << GONIO_BINARY_DIR "/bin/gonio-can-dbc --axes 4 > config/gonio.dbc";
+  EXPECT_EQ(ss.str(), makeDbc(c)) << "config/gonio.dbc is out of date: regenerate it with\n  "
+                                  << GONIO_BINARY_DIR
+      "/bin/gonio-can-dbc --axes 4 > config/gonio.dbc";
 }
 
 }  // namespace

@@ -107,7 +107,8 @@ struct Child {
     const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
     while (buffer.find(needle) == std::string::npos) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-          end - std::chrono::steady_clock::now()).count();
+                            end - std::chrono::steady_clock::now())
+                            .count();
       if (left <= 0) return false;
       pollfd p{out, POLLIN, 0};
       if (poll(&p, 1, static_cast<int>(left)) != 1) return false;
@@ -395,9 +396,10 @@ TEST(SocketCan, FullInterfaceQueueDropsAndCountsWithoutBlocking) {
   EXPECT_NE(t->error().find("No buffer space available"), std::string::npos) << t->error();
   EXPECT_LT(median_us, kPromptMedianUs);
   EXPECT_LT(worst_us, kPromptUs);
-  std::printf("ENOBUFS: 29/30 dropped, %llu retries, write() median %.0f us, slowest %.0f us, "
-              "all 30 %.0f us (budget 1000 us; emulated CPU)\n",
-              static_cast<unsigned long long>(retries_in_burst), median_us, worst_us, burst_us);
+  std::printf(
+      "ENOBUFS: 29/30 dropped, %llu retries, write() median %.0f us, slowest %.0f us, "
+      "all 30 %.0f us (budget 1000 us; emulated CPU)\n",
+      static_cast<unsigned long long>(retries_in_burst), median_us, worst_us, burst_us);
 }
 
 TEST(SocketCan, FullSocketBufferDropsAndCountsWithoutBlocking) {
@@ -426,9 +428,10 @@ TEST(SocketCan, FullSocketBufferDropsAndCountsWithoutBlocking) {
   EXPECT_NE(t->error().find("Resource temporarily unavailable"), std::string::npos) << t->error();
   EXPECT_LT(median_us, kPromptMedianUs);
   EXPECT_LT(worst_us, kPromptUs);
-  std::printf("EAGAIN: %ld sent, %ld dropped, write() median %.0f us, slowest %.0f us, "
-              "all 400 %.0f us (budget 1000 us; emulated CPU)\n",
-              static_cast<long>(ok), static_cast<long>(dropped), median_us, worst_us, last_burst_us);
+  std::printf(
+      "EAGAIN: %ld sent, %ld dropped, write() median %.0f us, slowest %.0f us, "
+      "all 400 %.0f us (budget 1000 us; emulated CPU)\n",
+      static_cast<long>(ok), static_cast<long>(dropped), median_us, worst_us, last_burst_us);
 }
 
 TEST(SocketCan, InterfaceDownIsReportedAndRecovered) {
@@ -521,8 +524,10 @@ TEST(SocketCan, CanplayerReplaysTheCandumpLog) {
 int main(int argc, char** argv) {
   const int s = socket(PF_CAN, SOCK_RAW, CAN_RAW);
   if (s < 0) {
-    std::printf("SKIP: this kernel has no SocketCAN (%s); ctest runs this test in a VM "
-                "(can_socketcan_vm)\n", std::strerror(errno));
+    std::printf(
+        "SKIP: this kernel has no SocketCAN (%s); ctest runs this test in a VM "
+        "(can_socketcan_vm)\n",
+        std::strerror(errno));
     return 77;
   }
   close(s);

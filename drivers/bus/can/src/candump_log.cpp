@@ -22,11 +22,16 @@ std::int64_t nowNs(clockid_t clock) {
 
 const char* toString(BusState state) {
   switch (state) {
-    case BusState::kActive: return "active";
-    case BusState::kErrorWarning: return "error-warning";
-    case BusState::kErrorPassive: return "error-passive";
-    case BusState::kBusOff: return "bus-off";
-    case BusState::kDown: return "down";
+    case BusState::kActive:
+      return "active";
+    case BusState::kErrorWarning:
+      return "error-warning";
+    case BusState::kErrorPassive:
+      return "error-passive";
+    case BusState::kBusOff:
+      return "bus-off";
+    case BusState::kDown:
+      return "down";
   }
   return "?";
 }
@@ -80,15 +85,19 @@ std::unique_ptr<CandumpLogWriter> CandumpLogWriter::open(const CandumpLogConfig&
   }
   // O_TRUNC without O_APPEND: append from here on (each line one write at the end).
   if (!config.append) fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_APPEND);
-  struct stat st{};
+  struct stat st {};
   const std::uint64_t size = fstat(fd, &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
   if (!clock) clock = [] { return nowNs(CLOCK_REALTIME); };
-  return std::unique_ptr<CandumpLogWriter>(new CandumpLogWriter(config, fd, size, std::move(clock)));
+  return std::unique_ptr<CandumpLogWriter>(
+      new CandumpLogWriter(config, fd, size, std::move(clock)));
 }
 
 CandumpLogWriter::CandumpLogWriter(const CandumpLogConfig& config, int fd, std::uint64_t size,
                                    WallClock clock)
-    : config_(config), fd_(fd), size_(size), clock_(std::move(clock)),
+    : config_(config),
+      fd_(fd),
+      size_(size),
+      clock_(std::move(clock)),
       last_sync_ns_(nowNs(CLOCK_MONOTONIC)) {}
 
 CandumpLogWriter::~CandumpLogWriter() {
@@ -105,9 +114,11 @@ bool CandumpLogWriter::rotate() {
              "': " + std::strerror(errno);
     return false;
   }
-  const int fd = ::open(config_.path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+  const int fd =
+      ::open(config_.path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) {
-    error_ = "cannot open candump log '" + config_.path + "' after rotating: " + std::strerror(errno);
+    error_ =
+        "cannot open candump log '" + config_.path + "' after rotating: " + std::strerror(errno);
     return false;  // keep writing to the renamed file rather than losing frames
   }
   ::close(fd_);

@@ -7,8 +7,8 @@ namespace gonio::bus::can {
 namespace {
 
 constexpr std::uint16_t kFaultBits = kStatusNoTarget | kStatusIneligible |
-                                     kStatusCalibrationMissing | kStatusCameraFault |
-                                     kStatusStale | kStatusUncertain | kStatusDisabled;
+                                     kStatusCalibrationMissing | kStatusCameraFault | kStatusStale |
+                                     kStatusUncertain | kStatusDisabled;
 
 void putLe(CanFrame& f, int byte, int bytes, std::uint64_t value) {
   for (int i = 0; i < bytes; ++i) f.data[byte + i] = static_cast<std::uint8_t>(value >> (8 * i));
@@ -66,15 +66,15 @@ std::string CanEncoderConfig::validate() const {
         << " (each axis uses ids base+0..2 for data and base+8 for commands); ";
   }
   if (base_id > max_id) {
-    err << "base_id 0x" << std::hex << std::uppercase << base_id << " does not fit an "
-        << width << " id (max 0x" << max_id << ")" << std::dec << "; ";
+    err << "base_id 0x" << std::hex << std::uppercase << base_id << " does not fit an " << width
+        << " id (max 0x" << max_id << ")" << std::dec << "; ";
   } else if (axis_count >= 1 && axis_count <= kMaxAxes) {
-    const std::uint64_t last = std::uint64_t{base_id} +
-                               std::uint64_t(axis_count - 1) * axis_stride + kCommandOffset;
+    const std::uint64_t last =
+        std::uint64_t{base_id} + std::uint64_t(axis_count - 1) * axis_stride + kCommandOffset;
     if (last > max_id) {
       err << "the ids of " << axis_count << " axes run from 0x" << std::hex << std::uppercase
-          << base_id << " to 0x" << last << ", past the largest " << width << " id 0x"
-          << max_id << std::dec << " (lower base_id or axis_stride, or set extended_ids); ";
+          << base_id << " to 0x" << last << ", past the largest " << width << " id 0x" << max_id
+          << std::dec << " (lower base_id or axis_stride, or set extended_ids); ";
     }
   }
   if (publish_period_ms < 0 || publish_period_ms > 60000) {
@@ -93,8 +93,8 @@ CanFrames CanEncoder::encode(const Measurement& m) const {
   const auto counter = static_cast<std::uint8_t>(m.counter & 0xFF);
 
   std::uint16_t status = m.status;
-  const bool ok = (status & kStatusOk) && m.valid && std::isfinite(m.angle_deg) &&
-                  (status & kFaultBits) == 0;
+  const bool ok =
+      (status & kStatusOk) && m.valid && std::isfinite(m.angle_deg) && (status & kFaultBits) == 0;
   status = ok ? (status | kStatusOk) : (status & ~std::uint16_t{kStatusOk});
 
   CanFrame angle = makeFrame(frameId(m.axis, kAngleOffset), ext);
@@ -133,7 +133,8 @@ std::vector<std::uint32_t> CanEncoder::commandIds() const {
 
 std::optional<CanCommand> CanEncoder::decodeCommand(const CanFrame& f) const {
   if (!config_.commands_enabled || f.extended != config_.extended_ids) return std::nullopt;
-  if (config_.axis_stride < kMinAxisStride) return std::nullopt;  // invalid config: no division by 0
+  if (config_.axis_stride < kMinAxisStride)
+    return std::nullopt;  // invalid config: no division by 0
   if (f.id < config_.base_id) return std::nullopt;
   const std::uint32_t rel = f.id - config_.base_id;
   if (rel % config_.axis_stride != kCommandOffset) return std::nullopt;
@@ -161,9 +162,10 @@ CanFrame CanEncoder::encodeCommand(const CanCommand& c) const {
   CanFrame f = makeFrame(frameId(c.axis, kCommandOffset), config_.extended_ids);
   f.data[0] = static_cast<std::uint8_t>(c.code);
   f.data[1] = static_cast<std::uint8_t>(~f.data[0]);
-  const std::int32_t raw = c.code == CanCommand::Code::kTare
-                               ? static_cast<std::int32_t>(std::round(c.reference_deg / kAngleLsbDeg))
-                               : 0;
+  const std::int32_t raw =
+      c.code == CanCommand::Code::kTare
+          ? static_cast<std::int32_t>(std::round(c.reference_deg / kAngleLsbDeg))
+          : 0;
   putLe(f, 2, 4, static_cast<std::uint32_t>(raw));
   return f;
 }

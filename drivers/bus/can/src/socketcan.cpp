@@ -44,7 +44,8 @@ std::string SocketCanConfig::validate() const {
   std::string err;
   auto add = [&](const std::string& s) { err += (err.empty() ? "" : "; ") + s; };
   if (interface.empty() || interface.size() >= IFNAMSIZ)
-    add("interface \"" + interface + "\" must be 1.." + std::to_string(IFNAMSIZ - 1) + " characters");
+    add("interface \"" + interface + "\" must be 1.." + std::to_string(IFNAMSIZ - 1) +
+        " characters");
   const std::uint32_t max_id = rx_extended ? kMaxExtendedId : kMaxStandardId;
   for (std::uint32_t id : rx_ids)
     if (id > max_id) add("receive id " + std::to_string(id) + " does not fit the id width");
@@ -110,8 +111,8 @@ bool SocketCanTransport::openSocket(std::string* error) {
   if (setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) != 0)
     return fail(std::string("SO_TIMESTAMPNS: ") + std::strerror(errno));
   setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);  // best effort: only a counter
-  if (config_.sndbuf_bytes > 0 &&
-      setsockopt(fd_, SOL_SOCKET, SO_SNDBUF, &config_.sndbuf_bytes, sizeof config_.sndbuf_bytes) != 0)
+  if (config_.sndbuf_bytes > 0 && setsockopt(fd_, SOL_SOCKET, SO_SNDBUF, &config_.sndbuf_bytes,
+                                             sizeof config_.sndbuf_bytes) != 0)
     return fail(std::string("SO_SNDBUF: ") + std::strerror(errno));
 
   sockaddr_can addr{};
@@ -168,7 +169,8 @@ void SocketCanTransport::probe(std::int64_t now_ns) {
 
 void SocketCanTransport::applyFlags(Flags flags) {
   switch (flags) {
-    case Flags::kUnknown: break;
+    case Flags::kUnknown:
+      break;
     case Flags::kDown:
       state_ = BusState::kDown;
       error_ = "interface " + config_.interface + " is down";
@@ -197,7 +199,8 @@ WriteResult SocketCanTransport::write(const CanFrame& frame) {
     return WriteResult::kDropped;
   }
   can_frame cf{};
-  cf.can_id = frame.extended ? ((frame.id & CAN_EFF_MASK) | CAN_EFF_FLAG) : (frame.id & CAN_SFF_MASK);
+  cf.can_id =
+      frame.extended ? ((frame.id & CAN_EFF_MASK) | CAN_EFF_FLAG) : (frame.id & CAN_SFF_MASK);
   cf.len = std::min<std::uint8_t>(frame.dlc, 8);
   std::memcpy(cf.data, frame.data.data(), cf.len);
 
@@ -273,15 +276,19 @@ void SocketCanTransport::handleErrorFrame(std::uint32_t can_id, const std::uint8
   }
   if ((can_id & CAN_ERR_CRTL) && state_ != BusState::kBusOff && state_ != BusState::kDown) {
     const std::uint8_t c = data[1];
-    if (c & (CAN_ERR_CRTL_TX_PASSIVE | CAN_ERR_CRTL_RX_PASSIVE)) state_ = BusState::kErrorPassive;
-    else if (c & (CAN_ERR_CRTL_TX_WARNING | CAN_ERR_CRTL_RX_WARNING)) state_ = BusState::kErrorWarning;
-    else if (c & CAN_ERR_CRTL_ACTIVE) state_ = BusState::kActive;
+    if (c & (CAN_ERR_CRTL_TX_PASSIVE | CAN_ERR_CRTL_RX_PASSIVE))
+      state_ = BusState::kErrorPassive;
+    else if (c & (CAN_ERR_CRTL_TX_WARNING | CAN_ERR_CRTL_RX_WARNING))
+      state_ = BusState::kErrorWarning;
+    else if (c & CAN_ERR_CRTL_ACTIVE)
+      state_ = BusState::kActive;
   }
 }
 
 std::optional<ReceivedCanFrame> SocketCanTransport::receive() {
   const std::int64_t now = monoNs();
-  if ((state_ == BusState::kDown || state_ == BusState::kBusOff) && now >= next_probe_ns_) probe(now);
+  if ((state_ == BusState::kDown || state_ == BusState::kBusOff) && now >= next_probe_ns_)
+    probe(now);
   if (fd_ < 0) return std::nullopt;
   // Bounded: at most this many error frames are consumed per call, so a
   // flooding bus cannot keep the event loop here.
@@ -300,11 +307,14 @@ std::optional<ReceivedCanFrame> SocketCanTransport::receive() {
       if (e == EINTR) continue;
       if (e == EAGAIN) return std::nullopt;
       if (e == ENETDOWN) {
-        if (interfaceFlags() != Flags::kRunning) enterDown("interface " + config_.interface + " is down", false);
+        if (interfaceFlags() != Flags::kRunning)
+          enterDown("interface " + config_.interface + " is down", false);
         continue;  // a stale socket error of an earlier down: read on
       }
-      if (e == ENODEV || e == ENXIO) enterDown("interface " + config_.interface + " disappeared", true);
-      else error_ = std::string("recvmsg: ") + std::strerror(e);
+      if (e == ENODEV || e == ENXIO)
+        enterDown("interface " + config_.interface + " disappeared", true);
+      else
+        error_ = std::string("recvmsg: ") + std::strerror(e);
       return std::nullopt;
     }
     if (n != static_cast<ssize_t>(sizeof cf)) continue;  // not a classic CAN frame

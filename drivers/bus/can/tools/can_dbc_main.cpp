@@ -28,18 +28,27 @@ int main(int argc, char** argv) {
       }
       return v;
     };
-    if (a == "--base-id") c.base_id = static_cast<std::uint32_t>(value());
-    else if (a == "--stride") c.axis_stride = static_cast<std::uint32_t>(value());
-    else if (a == "--axes") c.axis_count = static_cast<int>(value());
-    else if (a == "--period-ms") c.publish_period_ms = static_cast<int>(value());
-    else if (a == "--extended") c.extended_ids = true;
-    else if (a == "--no-rate") c.send_rate_frame = false;
-    else if (a == "--no-time") c.send_time_frame = false;
-    else if (a == "--no-commands") c.commands_enabled = false;
+    if (a == "--base-id")
+      c.base_id = static_cast<std::uint32_t>(value());
+    else if (a == "--stride")
+      c.axis_stride = static_cast<std::uint32_t>(value());
+    else if (a == "--axes")
+      c.axis_count = static_cast<int>(value());
+    else if (a == "--period-ms")
+      c.publish_period_ms = static_cast<int>(value());
+    else if (a == "--extended")
+      c.extended_ids = true;
+    else if (a == "--no-rate")
+      c.send_rate_frame = false;
+    else if (a == "--no-time")
+      c.send_time_frame = false;
+    else if (a == "--no-commands")
+      c.commands_enabled = false;
     else {
-      std::fprintf(stderr,
-                   "usage: gonio-can-dbc [--base-id N] [--stride N] [--axes N] [--extended]\n"
-                   "                     [--period-ms N] [--no-rate] [--no-time] [--no-commands]\n");
+      std::fprintf(
+          stderr,
+          "usage: gonio-can-dbc [--base-id N] [--stride N] [--axes N] [--extended]\n"
+          "                     [--period-ms N] [--no-rate] [--no-time] [--no-commands]\n");
       return a == "--help" || a == "-h" ? 0 : 2;
     }
   }

@@ -15,9 +15,9 @@
 namespace gonio::bus::can {
 
 struct CandumpLogConfig {
-  std::string path;                 // the log file (created if missing)
-  std::string interface = "can0";   // name written in each line (canplayer maps it with IF=can0)
-  bool append = true;               // false: truncate an existing file at open
+  std::string path;                // the log file (created if missing)
+  std::string interface = "can0";  // name written in each line (canplayer maps it with IF=can0)
+  bool append = true;              // false: truncate an existing file at open
   // Each line is written with one write(2) (nothing buffered in the process,
   // so nothing is lost if goniod crashes); fdatasync at most this often so a
   // power cut loses at most this much. 0 = never sync.

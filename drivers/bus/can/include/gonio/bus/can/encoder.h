@@ -8,10 +8,11 @@
 //
 //  offset 0  ANGLE  (DLC 8, every publish)
 //    bits  0..31  Angle       int32   0.0001 deg, (-180, 180]; INT32_MIN = invalid (NaN/inf)
-//    bits 32..39  status bits Ok, NoTarget, Ineligible, CalibrationMissing,
-//                             CameraFault, Stale, Uncertain, Disabled (measurement.h StatusBit 0..7)
+//    bits 32..39  status bits Ok, NoTarget, Ineligible, CalibrationMissing, CameraFault,
+//                             Stale, Uncertain, Disabled (measurement.h StatusBit 0..7)
 //    bits 40..47  StatusExt   uint8   status bits 8..15 (reserved, 0 today)
-//    bits 48..55  Counter     uint8   Measurement::counter mod 256 (same in every frame of a publish)
+//    bits 48..55  Counter     uint8   Measurement::counter mod 256 (same in all frames of one
+//                                     publish)
 //    bits 56..63  Points      uint8   corners used, saturates at 255
 //  offset 1  RATE   (DLC 8, optional: send_rate_frame)
 //    bits  0..23  Rate        int24   0.001 deg/s, saturates at +-8388.607; -8388608 = invalid
@@ -19,7 +20,8 @@
 //    bits 40..55  Latency     uint16  0.01 ms, capture -> result ready, saturates at 655.35 ms
 //    bits 56..63  Counter     uint8
 //  offset 2  TIME   (DLC 8, optional: send_time_frame)
-//    bits  0..55  CaptureTime uint56  us since the Unix epoch (CLOCK_REALTIME at capture), 0 = unknown
+//    bits  0..55  CaptureTime uint56  us since the Unix epoch (CLOCK_REALTIME at capture),
+//                                     0 = unknown
 //    bits 56..63  Counter     uint8
 //  offset 8  CMD    (received; DLC 2 or 8; accepted only when commands_enabled)
 //    bits  0..7   Code        uint8   1 tare, 2 clear tare, 3 enable, 4 disable
@@ -59,16 +61,16 @@ inline constexpr std::int32_t kRateMaxRaw = (1 << 23) - 1;
 inline constexpr std::uint16_t kSigmaUnknownRaw = 0xFFFF;
 
 struct CanEncoderConfig {
-  std::uint32_t base_id = 0x120;    // id of axis 0's ANGLE frame
-  bool extended_ids = false;        // 29-bit ids instead of 11-bit
-  std::uint32_t axis_stride = 0x10; // id distance between axes (>= 9: ids +0..2 and +8 per axis)
-  int axis_count = 1;               // axes published (1..kMaxAxes); ids of all must fit
+  std::uint32_t base_id = 0x120;     // id of axis 0's ANGLE frame
+  bool extended_ids = false;         // 29-bit ids instead of 11-bit
+  std::uint32_t axis_stride = 0x10;  // id distance between axes (>= 9: ids +0..2 and +8 per axis)
+  int axis_count = 1;                // axes published (1..kMaxAxes); ids of all must fit
   // 0: publish on every measurement; else the daemon publishes each axis'
   // latest measurement (stale-flagged when old) on a timer of this period.
   int publish_period_ms = 0;
-  bool send_rate_frame = true;      // offset 1
-  bool send_time_frame = true;      // offset 2
-  bool commands_enabled = true;     // accept CMD frames (tare, enable/disable)
+  bool send_rate_frame = true;   // offset 1
+  bool send_time_frame = true;   // offset 2
+  bool commands_enabled = true;  // accept CMD frames (tare, enable/disable)
 
   // Empty when valid, otherwise what is wrong, in words.
   std::string validate() const;
@@ -110,9 +112,9 @@ class CanEncoder {
 };
 
 // Signal-level helpers, exposed for tests and the DBC generator.
-std::int32_t angleToRaw(double angle_deg);  // wraps into (-180, 180]; non-finite -> invalid
-std::int32_t rateToRaw(double rate_deg_s);  // saturates; non-finite -> invalid
-std::uint16_t sigmaToRaw(double sigma_deg); // saturates; negative or non-finite -> unknown
+std::int32_t angleToRaw(double angle_deg);   // wraps into (-180, 180]; non-finite -> invalid
+std::int32_t rateToRaw(double rate_deg_s);   // saturates; non-finite -> invalid
+std::uint16_t sigmaToRaw(double sigma_deg);  // saturates; negative or non-finite -> unknown
 
 // The DBC text describing every frame of `config` (all axes). config/gonio.dbc
 // is makeDbc() of the default config with axis_count = 4.

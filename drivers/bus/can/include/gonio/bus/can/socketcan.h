@@ -32,10 +32,10 @@ struct SocketCanConfig {
   // Empty: receive only error frames.
   std::vector<std::uint32_t> rx_ids;
   bool rx_extended = false;
-  int retry_budget_us = 1000;    // longest one write() waits on a full queue
-  int max_retries = 3;           // extra attempts within that budget
-  int probe_interval_ms = 200;   // bus-off / down: how often to check for recovery
-  int sndbuf_bytes = 0;          // socket send buffer; 0 = kernel default
+  int retry_budget_us = 1000;   // longest one write() waits on a full queue
+  int max_retries = 3;          // extra attempts within that budget
+  int probe_interval_ms = 200;  // bus-off / down: how often to check for recovery
+  int sndbuf_bytes = 0;         // socket send buffer; 0 = kernel default
   std::string validate() const;
 };
 
@@ -73,9 +73,9 @@ class SocketCanTransport final : public CanTransport {
   unsigned ifindex_ = 0;
   BusState state_ = BusState::kActive;
   bool need_reopen_ = false;
-  std::int64_t next_probe_ns_ = 0;  // CLOCK_MONOTONIC
+  std::int64_t next_probe_ns_ = 0;     // CLOCK_MONOTONIC
   std::int64_t no_wait_until_ns_ = 0;  // CLOCK_MONOTONIC; see write()
-  std::uint64_t rx_ovfl_base_ = 0;  // overflows counted on sockets closed before
+  std::uint64_t rx_ovfl_base_ = 0;     // overflows counted on sockets closed before
   CanCounters counters_;
   std::string error_;
 };
