@@ -5,7 +5,7 @@ set -eu
 
 PACKAGES="cmake ninja-build g++ pkg-config libopencv-dev libceres-dev libeigen3-dev \
 libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev \
-libmodbus-dev libsystemd-dev can-utils mbpoll socat python3 python3-pip"
+libmodbus-dev libsystemd-dev can-utils mbpoll socat iproute2 python3 python3-pip"
 # Test peers from PyPI (decode CAN logs with the shipped DBC, poll the Modbus server).
 PY_PACKAGES="cantools pymodbus pyserial"
 
@@ -24,9 +24,22 @@ install_python() {
     python3 -m pip install --quiet --break-system-packages $PY_PACKAGES
 }
 
+# The SocketCAN (and later V4L2) tests run in a QEMU VM on Debian's kernel
+# (../shared/tools/run-in-vm.sh); its one-time setup installs qemu and caches
+# the kernel. Without it those tests skip, saying why.
+setup_vm() {
+  vm="$(dirname "$0")/../../shared/tools/run-in-vm.sh"
+  cache="${RUN_IN_VM_CACHE:-/var/tmp/run-in-vm-cache}"
+  [ -x "$vm" ] || return 0
+  [ -f "$cache/kver" ] && [ -f "$cache/initrd.gz" ] && command -v qemu-system-x86_64 >/dev/null && return 0
+  echo "install-deps: setting up the test VM (qemu, Debian kernel; once)"
+  "$vm" --setup >/dev/null || echo "install-deps: warning: VM setup failed; the VM tests will skip" >&2
+}
+
 if [ -z "$missing" ]; then
   echo "install-deps: all build dependencies are installed"
   install_python
+  setup_vm
   exit 0
 fi
 
@@ -52,3 +65,4 @@ if ! $SUDO apt-get install -y --no-install-recommends $missing; then
   $SUDO apt-get install -y --no-install-recommends $missing
 fi
 install_python
+setup_vm
