@@ -1,6 +1,8 @@
 #include "synthetic_camera.h"
 
+#include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "gonio/vision/render.h"
 
@@ -8,7 +10,8 @@ namespace gonio::camera {
 
 namespace {
 constexpr double kRadPerDeg = M_PI / 180.0;
-}
+constexpr std::size_t kMaxRingRenderThreads = 4;  // ring pre-render in start()
+}  // namespace
 
 cv::Mat SyntheticCamera::render(double angle_deg, std::uint64_t seed) const {
   const SyntheticConfig& s = config_.synthetic;
@@ -29,12 +32,22 @@ bool SyntheticCamera::open(std::string* why) {
   close();
   if (s.mode == "ring") {
     const double period_s = s.trajectory.periodS();
-    ring_.reserve(static_cast<std::size_t>(s.ring_frames));
-    for (int i = 0; i < s.ring_frames; ++i) {
-      const double a = s.trajectory.angleDeg(period_s * i / s.ring_frames);
-      ring_angles_deg_.push_back(a);
-      ring_.push_back(render(a, s.render.seed + static_cast<std::uint64_t>(i)));
+    const auto n = static_cast<std::size_t>(s.ring_frames);
+    ring_.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      ring_angles_deg_.push_back(s.trajectory.angleDeg(period_s * static_cast<double>(i) /
+                                                       static_cast<double>(n)));
+    // The renderer is pure: render the ring on a few threads (start() only).
+    const std::size_t threads = std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1,
+                                                        std::min(kMaxRingRenderThreads, n));
+    std::vector<std::thread> pool;
+    for (std::size_t j = 0; j < threads; ++j) {
+      pool.emplace_back([&, j] {
+        for (std::size_t i = j; i < n; i += threads)
+          ring_[i] = render(ring_angles_deg_[i], s.render.seed + i);
+      });
     }
+    for (auto& t : pool) t.join();
   }
   return true;
 }

@@ -50,7 +50,7 @@ struct SyntheticConfig {
   //   "grid"   the angle is rounded to a multiple of grid_step_deg and the render
   //            cached (least recently used, at most cache_frames images);
   //            truth_angle_deg is the rounded angle, which was rendered exactly;
-  //   "ring"   ring_frames images rendered in start() at the angles
+  //   "ring"   ring_frames images rendered in start() (on up to 4 threads) at the angles
   //            trajectory(i * period / ring_frames), then served in order,
   //            cycling; the angle follows the frame count, not the time. With
   //            as_fast_as_possible this is the >= 500 fps benchmark source.
