@@ -112,24 +112,26 @@ def main():
         # --- CAN log decoded by cantools with the shipped DBC vs the trajectory
         db = cantools.database.load_file(DBC)
         frames = read_candump(os.path.join(tmp, "can.log"))
-        by_counter = {}
+        # One measurement is written as ANGLE, RATE, TIME with the same 8-bit
+        # counter: pair each ANGLE frame with the TIME frame that follows it
+        # (the counter wraps every 256 measurements, so no global lookup).
+        decoded = []
         for t, fid, data in frames:
             msg = db.get_message_by_frame_id(fid)
-            sig = msg.decode(data, decode_choices=False)
-            by_counter.setdefault((msg.name, sig["Counter"]), []).append((t, sig))
-        angles = [(t, s) for t, fid, data in frames
-                  for s in [db.get_message_by_frame_id(fid).decode(data, decode_choices=False)]
-                  if db.get_message_by_frame_id(fid).name == "GONIO_A0_ANGLE"]
-        times = [s for t, fid, data in frames
-                 for s in [db.get_message_by_frame_id(fid).decode(data, decode_choices=False)]
-                 if db.get_message_by_frame_id(fid).name == "GONIO_A0_TIME"]
+            decoded.append((t, msg.name, msg.decode(data, decode_choices=False)))
+        angles, capture_of = [], {}
+        for i, (t, name, s) in enumerate(decoded):
+            if name != "GONIO_A0_ANGLE":
+                continue
+            angles.append((t, s))
+            for t2, name2, s2 in decoded[i + 1:i + 4]:
+                if name2 == "GONIO_A0_TIME" and s2["Counter"] == s["Counter"]:
+                    capture_of[len(angles) - 1] = s2["CaptureTime"] * 1e-6
+                    break
         if len(angles) < 40:
             fail(f"only {len(angles)} angle frames in the CAN log")
-        time_by_counter = {}
-        for s in times:
-            time_by_counter[s["Counter"]] = s["CaptureTime"] * 1e-6
         checked, worst, prev_counter, stale_ok = 0, 0.0, None, 0
-        for t, s in angles:
+        for k, (t, s) in enumerate(angles):
             if s["Stale"] and s["Ok"]:
                 stale_ok += 1
             if prev_counter is not None and s["Counter"] != (prev_counter + 1) % 256 and s["Counter"] != prev_counter:
@@ -137,7 +139,7 @@ def main():
             prev_counter = s["Counter"]
             if not s["Ok"]:
                 continue
-            tc = time_by_counter.get(s["Counter"])
+            tc = capture_of.get(k)
             if tc is None:
                 continue
             # calibration in force: the original until the second SIGHUP, then zero turned by 5 deg

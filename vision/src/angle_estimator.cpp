@@ -264,6 +264,54 @@ AngleResult AngleEstimator::gate(AngleResult r, const std::vector<Eigen::Vector2
   return r;
 }
 
+// Re-match by reprojection at theta: each image point to the nearest predicted
+// corner within a third of the local grid spacing, one-to-one, then refine.
+// Recovers points the circle score rejected and is immune to its ambiguity
+// where many target points share a radius.
+AngleResult AngleEstimator::rematchAt(const std::vector<Eigen::Vector2d>& uv, double theta) const {
+  const int n_targets = static_cast<int>(P_w0_.size());
+  const std::vector<Eigen::Vector2d> pred = predict(theta);
+  std::vector<int> ids(uv.size(), -1);
+  std::vector<double> d2best(n_targets, std::numeric_limits<double>::infinity());
+  std::vector<int> owner(n_targets, -1);
+  const int cols = calib_.target.cols;
+  for (size_t j = 0; j < uv.size(); ++j) {
+    int bt = -1;
+    double bd = std::numeric_limits<double>::infinity();
+    for (int t = 0; t < n_targets; ++t) {
+      const double dd = (pred[t] - uv[j]).squaredNorm();
+      if (dd < bd) bd = dd, bt = t;
+    }
+    if (bt < 0) continue;
+    const int nb = (bt % cols + 1 < cols) ? bt + 1 : bt - 1;  // local spacing at bt
+    const double spacing = (pred[nb] - pred[bt]).norm();
+    if (bd > (spacing / 3) * (spacing / 3)) continue;
+    if (bd < d2best[bt]) {
+      if (owner[bt] >= 0) ids[owner[bt]] = -1;
+      d2best[bt] = bd, owner[bt] = static_cast<int>(j), ids[j] = bt;
+    }
+  }
+  return refine(uv, ids, theta);
+}
+
+// Of the image points inside the outline of the board predicted at r's angle,
+// the fraction r matched (1 when none is inside).
+double AngleEstimator::insideFraction(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const {
+  const std::vector<Eigen::Vector2d> pred = predict(r.theta_rad);
+  std::vector<cv::Point2f> pts, hull;
+  for (const auto& p : pred) pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  cv::convexHull(pts, hull);
+  int inside = 0, matched = 0;
+  for (size_t j = 0; j < uv.size(); ++j) {
+    if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(uv[j].x()), static_cast<float>(uv[j].y())),
+                             false) < 0)
+      continue;
+    ++inside;
+    matched += r.match[j] >= 0;
+  }
+  return inside > 0 ? static_cast<double>(matched) / inside : 1.0;
+}
+
 AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) const {
   AngleResult out;
   out.match.assign(uv.size(), -1);
@@ -379,34 +427,7 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
         if (owner[t] >= 0) ids[owner[t]] = t;
       AngleResult r = refine(uv, ids, theta_peak);
       if (r.status != AngleStatus::kOk) continue;
-      // Re-match by reprojection at the refined angle: each image point to the
-      // nearest predicted corner within a third of the local grid spacing. This
-      // recovers points the circle score rejected and is immune to its
-      // ambiguity where many target points share a radius.
-      const std::vector<Eigen::Vector2d> pred = predict(r.theta_rad);
-      std::vector<int> ids2(uv.size(), -1);
-      std::vector<double> d2best(n_targets, std::numeric_limits<double>::infinity());
-      std::vector<int> own2(n_targets, -1);
-      const int cols = calib_.target.cols;
-      for (size_t j = 0; j < uv.size(); ++j) {
-        int bt = -1;
-        double bd = std::numeric_limits<double>::infinity();
-        for (int t = 0; t < n_targets; ++t) {
-          const double dd = (pred[t] - uv[j]).squaredNorm();
-          if (dd < bd) bd = dd, bt = t;
-        }
-        if (bt < 0) continue;
-        // local spacing at bt from its grid neighbours' predictions
-        const int c = bt % cols;
-        const int nb = (c + 1 < cols) ? bt + 1 : bt - 1;
-        const double spacing = (pred[nb] - pred[bt]).norm();
-        if (bd > (spacing / 3) * (spacing / 3)) continue;
-        if (bd < d2best[bt]) {
-          if (own2[bt] >= 0) ids2[own2[bt]] = -1;
-          d2best[bt] = bd, own2[bt] = static_cast<int>(j), ids2[j] = bt;
-        }
-      }
-      AngleResult r2 = refine(uv, ids2, r.theta_rad);
+      AngleResult r2 = rematchAt(uv, r.theta_rad);
       if (r2.status == AngleStatus::kOk && r2.points >= r.points) r = std::move(r2);
       hyps.push_back({std::move(r), H[k]});
     }
@@ -418,6 +439,39 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
       if (a.r.points != b.r.points) return a.r.points > b.r.points;
       return a.r.rms_px < b.r.rms_px;
     });
+    // Grid-shift check: where the board's rows run along the direction of
+    // rotation, the board turned by one square's angle looks like itself
+    // shifted by one column, and noise can make Algorithm 1 settle there
+    // (every id off by one, the angle off by degrees). The true answer then
+    // leaves image points inside the predicted board unexplained: try the
+    // matching shifted by one column and one row each way.
+    if (insideFraction(hyps[0].r, uv) < 0.97) {
+      const int cols = calib_.target.cols;
+      const AngleResult best = hyps[0].r;
+      for (const int s : {1, -1, cols, -cols}) {
+        std::vector<int> ids(uv.size(), -1);
+        for (size_t j = 0; j < uv.size(); ++j) {
+          const int t = best.match[j];
+          if (t < 0) continue;
+          const int u = t + s;
+          if (u < 0 || u >= n_targets) continue;
+          if ((s == 1 || s == -1) && u / cols != t / cols) continue;  // stays in its row
+          ids[j] = u;
+        }
+        AngleResult r = refine(uv, ids, best.theta_rad);
+        if (r.status != AngleStatus::kOk) continue;
+        r = rematchAt(uv, r.theta_rad);
+        if (r.status != AngleStatus::kOk) continue;
+        bool duplicate = false;
+        for (const Hypothesis& h : hyps)
+          duplicate |= angleDistance(h.r.theta_rad, r.theta_rad) < 0.1 * kDeg;
+        if (!duplicate) hyps.push_back({std::move(r), 0});
+      }
+      std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
+        if (a.r.points != b.r.points) return a.r.points > b.r.points;
+        return a.r.rms_px < b.r.rms_px;
+      });
+    }
     out = std::move(hyps[0].r);
 
     // Status checks, most fundamental first. The angle stays in theta_rad for
@@ -439,22 +493,9 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
     // Consistency: the image points inside the predicted board outline must be
     // mostly explained. A wrong angle predicts the board where real corners are
     // not matched to it.
-    {
-      const std::vector<Eigen::Vector2d> pred = predict(out.theta_rad);
-      std::vector<cv::Point2f> pts, hull;
-      for (const auto& p : pred) pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
-      cv::convexHull(pts, hull);
-      int inside = 0, matched = 0;
-      for (size_t j = 0; j < uv.size(); ++j) {
-        if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(uv[j].x()), static_cast<float>(uv[j].y())), false) < 0)
-          continue;
-        ++inside;
-        matched += out.match[j] >= 0;
-      }
-      if (inside > 0 && matched < options_.min_inside_fraction * inside) {
-        out.status = AngleStatus::kInconsistent;
-        continue;
-      }
+    if (insideFraction(out, uv) < options_.min_inside_fraction) {
+      out.status = AngleStatus::kInconsistent;
+      continue;
     }
     // Eligibility (Dong 2015, sec. 5.B.1).
     out.d_ratio = gridRatio(out, uv);

@@ -178,8 +178,9 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
       if (!std::isfinite(ir.stddev[k]))
         return fail(
             "the intrinsics cannot be estimated from this rotation sequence (the views do not "
-            "determine the focal length and principal point: the target plane has the same "
-            "orientation in every view, or nearly); give calibrated intrinsics");
+            "determine the focal length and principal point: the target plane has nearly the "
+            "same orientation in every view, or the corners are too noisy for it); give "
+            "calibrated intrinsics");
     cam = ir.camera;
     for (const std::string& w : ir.warnings)
       res.warnings.push_back("intrinsics from the rotation sequence: " + w);

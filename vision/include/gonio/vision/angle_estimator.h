@@ -37,7 +37,7 @@ struct AngleEstimatorOptions {
   double outlier_px = 3.0;           // matched points farther than this after LM are dropped
   // Of the image points inside the predicted board outline, at least this
   // fraction must be matched (a wrong angle leaves real corners unexplained).
-  double min_inside_fraction = 0.7;
+  double min_inside_fraction = 0.8;
   std::string validate() const;
 };
 
@@ -95,6 +95,8 @@ class AngleEstimator {
   std::vector<double> sigma_cal_grid_;
   double sigmaCal(double theta) const;
   double gridRatio(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const;
+  AngleResult rematchAt(const std::vector<Eigen::Vector2d>& uv, double theta) const;
+  double insideFraction(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const;
 };
 
 }  // namespace gonio::vision
