@@ -20,7 +20,6 @@ Prints markdown tables."""
 import math
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
@@ -29,18 +28,12 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 SRC = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(SRC, "tests", "daemon"))
-from goniod_harness import read_session  # noqa: E402
+from goniod_harness import free_port, read_session  # noqa: E402
 
 BUILD = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else os.path.join(SRC, "build")
 SECONDS = float(sys.argv[sys.argv.index("--seconds") + 1]) if "--seconds" in sys.argv else 8.0
 GONIOD = os.path.join(BUILD, "bin", "goniod")
 GONIO = os.path.join(BUILD, "bin", "gonio")
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def config(tmp, scene, camera_block, accel=2.9):

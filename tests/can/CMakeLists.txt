@@ -2,23 +2,10 @@
 # SocketCAN test runs inside a QEMU VM with vcan0 (../shared/tools/run-in-vm.sh)
 # and is skipped (77) when that VM cannot run.
 
-# gonio_add_test, plus the prefix "can." on every discovered test so that
-# `ctest -R can` selects them (ctest -R is case-sensitive: "CanEncoder.X" alone
-# would not match).
-function(can_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE
-    GONIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    GONIO_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} TEST_PREFIX "can." DISCOVERY_TIMEOUT 60
-    PROPERTIES SKIP_RETURN_CODE 77)
-endfunction()
-
-can_add_test(can_encoder_test SOURCES encoder_test.cpp LIBS gonio::can)
-can_add_test(can_candump_log_test SOURCES candump_log_test.cpp LIBS gonio::can)
-can_add_test(can_socketcan_config_test SOURCES socketcan_config_test.cpp LIBS gonio::can)
+# `ctest -R can` selects them through the prefix "can." (ctest -R is case-sensitive).
+gonio_add_test(can_encoder_test PREFIX can. SOURCES encoder_test.cpp LIBS gonio::can)
+gonio_add_test(can_candump_log_test PREFIX can. SOURCES candump_log_test.cpp LIBS gonio::can)
+gonio_add_test(can_socketcan_config_test PREFIX can. SOURCES socketcan_config_test.cpp LIBS gonio::can)
 
 add_executable(can_log_helper can_log_helper.cpp)
 target_link_libraries(can_log_helper PRIVATE gonio::can)
