@@ -6,3 +6,10 @@ foreach(t goniod_config goniod_e2e goniod_buses_faults goniod_tare)
     ENVIRONMENT "GONIO_SOURCE_DIR=${PROJECT_SOURCE_DIR};GONIO_BINARY_DIR=${PROJECT_BINARY_DIR}"
     TIMEOUT 120 SKIP_RETURN_CODE 77)
 endforeach()
+
+# goniod on a real SocketCAN bus in a QEMU VM (Debian kernel, vcan0); skips when the VM cannot run.
+add_test(NAME daemon_goniod_socketcan_vm
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_goniod_socketcan_vm.py)
+set_tests_properties(daemon_goniod_socketcan_vm PROPERTIES
+  ENVIRONMENT "GONIO_SOURCE_DIR=${PROJECT_SOURCE_DIR};GONIO_BINARY_DIR=${PROJECT_BINARY_DIR};GONIO_RUN_IN_VM=${PROJECT_SOURCE_DIR}/../shared/tools/run-in-vm.sh"
+  TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
