@@ -6,10 +6,12 @@
 1. Throughput and latency per axis in tracking mode, pinned to one core
    (taskset -c 0: camera, measure, event loop and Modbus threads all share
    it): the synthetic camera serves pre-rendered frames ("ring" mode) as fast
-   as the measure thread takes them, at 640x480 and 1280x960; CAN (candump
-   log) and Modbus TCP publishing on. Latency = frame capture (delivery by
-   the camera) to after the CAN write and the Modbus update, from the session
-   log's CLOCK_MONOTONIC stamps.
+   as the measure thread takes them, at 640x480 and 1280x960, and paced at
+   500 fps; CAN (candump log) and Modbus TCP publishing on. Latency = frame
+   arrival (Camera::next() handing it to goniod) to after the CAN write and
+   the Modbus update, from the session log's CLOCK_MONOTONIC stamps; beside
+   it, from the camera's own capture stamp (for the synthetic camera the
+   frame's due time, so it includes the camera thread's wake-up delay).
 2. Rate noise: a paced 200 fps camera on a 1 Hz, 2 deg sine (pre-rendered,
    one frame per 5 ms of trajectory time), the Kalman rate against frame
    differencing of the same angles. Noise = the part caused by the angle
@@ -36,7 +38,7 @@ GONIOD = os.path.join(BUILD, "bin", "goniod")
 GONIO = os.path.join(BUILD, "bin", "gonio")
 
 
-def config(tmp, scene, camera_block, accel=2.9):
+def config(tmp, scene, camera_block, accel=1.0):
     return f"""
 state_dir: {tmp}/state
 stale_timeout_ms: 500
@@ -82,10 +84,11 @@ def pct(v, q):
     return v[min(len(v) - 1, int(q * len(v)))]
 
 
-def throughput(scene, size, seconds):
+def throughput(scene, size, seconds, paced_fps=None):
     tmp = tempfile.mkdtemp(prefix="goniod-bench-")
+    pacing = f"fps: {paced_fps}" if paced_fps else "as_fast_as_possible: true"
     cam = f"""      backend: synthetic
-      as_fast_as_possible: true
+      {pacing}
       synthetic:
         scene: {scene}
         mode: ring
@@ -95,12 +98,13 @@ def throughput(scene, size, seconds):
     rows = run(tmp, config(tmp, scene, cam), seconds)
     rows = rows[len(rows) // 10:]  # skip the start
     span = rows[-1]["t_published"] - rows[0]["t_published"]
-    lat = [(r["t_published"] - r["t_mono"]) * 1e3 for r in rows]
+    lat = [(r["t_published"] - r["t_arrival"]) * 1e3 for r in rows]
+    lat_cap = [(r["t_published"] - r["t_mono"]) * 1e3 for r in rows]
     ok = sum(r["valid"] for r in rows)
     err = [abs(r["angle"] - r["truth"]) for r in rows if r["valid"]]
     shutil.rmtree(tmp, ignore_errors=True)
     return {"size": size, "fps": (len(rows) - 1) / span, "ok": ok / len(rows), "n": len(rows),
-            "lat50": pct(lat, 0.5), "lat99": pct(lat, 0.99), "max_err": max(err) if err else float("nan")}
+            "lat50": pct(lat, 0.5), "lat99": pct(lat, 0.99), "cap50": pct(lat_cap, 0.5), "cap99": pct(lat_cap, 0.99), "max_err": max(err) if err else float("nan")}
 
 
 def kalman_on(times, zs, sigmas, accel):
@@ -127,7 +131,7 @@ def kalman_on(times, zs, sigmas, accel):
 def rate_noise(scene, seconds):
     tmp = tempfile.mkdtemp(prefix="goniod-rate-")
     fps, freq, ampl = 200, 1.0, 2.0
-    accel_deg = 2.9
+    accel_deg = 1.0  # the shipped config's rate.accel_noise_deg_s2
     cam = f"""      backend: synthetic
       fps: {fps}
       synthetic:
@@ -172,11 +176,12 @@ def main():
                     "--size", "1280x960", "--points-only", "--quiet"], check=True)
     scene1280 = os.path.join(tmp, "truth_axis.yaml")
     print(f"machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} at start; goniod pinned to core 0\n")
-    print("| image | frames/s (tracking, one core) | answered | measurements | latency capture -> CAN + Modbus, median (ms) | p99 (ms) | max angle error (deg) |")
-    print("|---|---|---|---|---|---|---|")
-    for scene, size in ((scene640, "640x480"), (scene1280, "1280x960")):
-        r = throughput(scene, size, SECONDS)
-        print(f"| {size} | {r['fps']:.0f} | {100 * r['ok']:.1f} % | {r['n']} | {r['lat50']:.2f} | {r['lat99']:.2f} | {r['max_err']:.4f} |", flush=True)
+    print("| image | camera | frames/s (tracking, one core) | answered | measurements | latency frame arrival -> CAN + Modbus, median / p99 (ms) | capture stamp -> CAN + Modbus, median / p99 (ms) | max angle error (deg) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for scene, size, paced in ((scene640, "640x480", None), (scene640, "640x480", 500), (scene1280, "1280x960", None)):
+        r = throughput(scene, size, SECONDS, paced)
+        cam = f"paced {paced} fps" if paced else "as fast as measured"
+        print(f"| {size} | {cam} | {r['fps']:.0f} | {100 * r['ok']:.1f} % | {r['n']} | {r['lat50']:.2f} / {r['lat99']:.2f} | {r['cap50']:.2f} / {r['cap99']:.2f} | {r['max_err']:.4f} |", flush=True)
     r = rate_noise(scene640, SECONDS)
     print(f"\nRate noise, 640x480 paced at 200 fps ({r['fps_seen']:.0f} fps seen, {r['n']} frames), "
           f"sine 2 deg at 1 Hz (peak rate {r['peak_rate']:.1f} deg/s), angle RMS error {r['ang_rms']:.4f} deg, "

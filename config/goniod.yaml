@@ -45,7 +45,7 @@ axes:
       eligibility_ratio: 6                        # d_max / d_min (Dong sec. 5.B.1); 0 disables
       min_points: 6
     rate:
-      accel_noise_deg_s2: 2.9                     # Kalman process noise: lower = smoother rate, more lag
+      accel_noise_deg_s2: 1.0                     # Kalman process noise: lower = smoother rate, more lag
     detector:
       min_spacing_px: 6
 

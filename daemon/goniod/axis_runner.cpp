@@ -125,7 +125,7 @@ void AxisRunner::acquire() {
           queue_.pop_front();
           ++dropped_;
         }
-        queue_.push_back(std::move(f));
+        queue_.push_back({std::move(f), monoNs()});
         cv_.notify_all();
         break;
       }
@@ -162,6 +162,7 @@ void AxisRunner::measure() {
   std::uint32_t counter = 0;
   while (!stop_) {
     camera::Frame f;
+    std::int64_t t_arrival = 0;
     std::shared_ptr<const vision::AxisCalibration> calib;
     {
       std::unique_lock lock(mu_);
@@ -169,7 +170,8 @@ void AxisRunner::measure() {
       ++heartbeat_;
       if (stop_) return;
       if (queue_.empty()) continue;
-      f = std::move(queue_.front());
+      f = std::move(queue_.front().frame);
+      t_arrival = queue_.front().t_arrival_mono_ns;
       queue_.pop_front();
       cv_.notify_all();  // room in the queue (see acquire's backpressure)
       calib = calibration_;
@@ -186,6 +188,7 @@ void AxisRunner::measure() {
     m.counter = ++counter;
     m.t_capture_mono_ns = f.t_capture_mono_ns;
     m.t_capture_wall_ns = f.t_capture_wall_ns;
+    m.t_arrival_mono_ns = t_arrival;
     m.truth_angle_deg = f.truth_angle_deg;
     const int dir = direction_.load();
     if (!tracker) {

@@ -147,7 +147,8 @@ def read_session(path):
             rows.append({
                 "counter": int(r["counter"]), "t_wall": int(r["t_capture_wall_ns"]) * 1e-9,
                 "t_mono": int(r["t_capture_mono_ns"]) * 1e-9, "t_result": int(r["t_result_mono_ns"]) * 1e-9,
-                "t_published": int(r["t_published_mono_ns"]) * 1e-9, "sequence": int(r["sequence"]),
+                "t_published": int(r["t_published_mono_ns"]) * 1e-9,
+                "t_arrival": int(r["t_arrival_mono_ns"]) * 1e-9, "sequence": int(r["sequence"]),
                 "valid": r["valid"] == "1", "angle": float(r["angle_deg"]), "rate": float(r["rate_deg_s"]),
                 "sigma": float(r["sigma_deg"]), "points": int(r["points"]), "status": int(r["status"]),
                 "truth": float(r["truth_angle_deg"]),

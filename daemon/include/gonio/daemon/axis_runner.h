@@ -73,7 +73,11 @@ class AxisRunner {
   std::thread acq_thread_, meas_thread_;
   mutable std::mutex mu_;              // guards queue_, calibration_, camera_error_
   std::condition_variable cv_;
-  std::deque<camera::Frame> queue_;
+  struct Arrived {
+    camera::Frame frame;
+    std::int64_t t_arrival_mono_ns;  // when next() handed it over
+  };
+  std::deque<Arrived> queue_;
   std::shared_ptr<const vision::AxisCalibration> calibration_;
   std::uint64_t calibration_generation_ = 0;
   std::string camera_error_;

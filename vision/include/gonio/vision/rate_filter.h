@@ -13,7 +13,7 @@ namespace gonio::vision {
 
 struct RateFilterOptions {
   // sqrt(q), rad/s^2/sqrt(Hz): lower = less rate noise, more lag on accelerations.
-  double accel_noise_rad_s2 = 0.05;
+  double accel_noise_rad_s2 = 0.0175;  // 1 deg/s^2/sqrt(Hz) (bench/README.md: goniod)
   double reset_gap_s = 1.0;         // no measurement for longer than this: restart from the next one
   // An innovation beyond both of these is a jump (tare, a bump of the
   // tripod, a re-lock), not motion: the filter restarts from it.

@@ -28,6 +28,7 @@ struct Measurement {
   std::uint32_t counter = 0;     // published-measurement counter (wraps; monotone mod 2^32)
   std::int64_t t_capture_mono_ns = 0;  // CLOCK_MONOTONIC at frame capture
   std::int64_t t_capture_wall_ns = 0;  // CLOCK_REALTIME at frame capture
+  std::int64_t t_arrival_mono_ns = 0;  // CLOCK_MONOTONIC when goniod received the frame from the camera
   std::int64_t t_result_mono_ns = 0;   // CLOCK_MONOTONIC when the result was ready
   bool valid = false;            // angle_deg/rate_deg_s meaningful (== status & kStatusOk)
   double angle_deg = 0;          // tare and direction applied, (-180, 180]
