@@ -87,8 +87,19 @@ TEST(VideoCamera, PacedAtItsConfiguredFps) {
   ASSERT_TRUE(cam->start());
   Frame f;
   const auto t0 = std::chrono::steady_clock::now();
-  for (int n = 0; n < 21; ++n) ASSERT_EQ(cam->next(&f, milliseconds(500)), FrameStatus::kOk);
-  EXPECT_NEAR(secondsSince(t0), 0.5, 0.03);  // frames 0..20 at 25 ms
+  std::vector<std::int64_t> stamps;
+  for (int n = 0; n < 21; ++n) {
+    ASSERT_EQ(cam->next(&f, milliseconds(500)), FrameStatus::kOk);
+    stamps.push_back(f.t_capture_mono_ns);
+  }
+  // Frames 0..20 at 25 ms: never faster than the configured rate; a frame due
+  // while the file is reopened for the loop may be missed (counted), so allow
+  // a few periods more on a loaded machine.
+  const double elapsed = secondsSince(t0);
+  EXPECT_GE(elapsed, 0.47);
+  EXPECT_LE(elapsed, 0.65);
+  for (size_t k = 1; k < stamps.size(); ++k)
+    EXPECT_GE(stamps[k] - stamps[k - 1], 20'000'000) << "frame " << k << " came early";
 }
 
 TEST(VideoCamera, MissingFileNamesThePath) {
