@@ -445,7 +445,8 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
     // (every id off by one, the angle off by degrees). The true answer then
     // leaves image points inside the predicted board unexplained: try the
     // matching shifted by one column and one row each way.
-    if (insideFraction(hyps[0].r, uv) < 0.97) {
+    double inside = insideFraction(hyps[0].r, uv);
+    if (inside < 0.97) {
       const int cols = calib_.target.cols;
       const AngleResult best = hyps[0].r;
       for (const int s : {1, -1, cols, -cols}) {
@@ -471,6 +472,8 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
         if (a.r.points != b.r.points) return a.r.points > b.r.points;
         return a.r.rms_px < b.r.rms_px;
       });
+      if (hyps[0].r.theta_rad != best.theta_rad || hyps[0].r.points != best.points)
+        inside = insideFraction(hyps[0].r, uv);
     }
     out = std::move(hyps[0].r);
 
@@ -493,7 +496,7 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
     // Consistency: the image points inside the predicted board outline must be
     // mostly explained. A wrong angle predicts the board where real corners are
     // not matched to it.
-    if (insideFraction(out, uv) < options_.min_inside_fraction) {
+    if (inside < options_.min_inside_fraction) {
       out.status = AngleStatus::kInconsistent;
       continue;
     }

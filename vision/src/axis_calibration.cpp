@@ -488,19 +488,13 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     a.t_mm = -a.t_mm;
     return a;
   };
-  auto flipZ = [](AxisModel a) {
-    const Eigen::Matrix3d F = Eigen::Vector3d(1, -1, -1).asDiagonal();
-    a.rvec_cam_from_world = rvecFromRotation(a.R_cam_from_world() * F);
-    a.rvec_world_from_target = rvecFromRotation(F * a.R_world_from_target());
-    return a;
-  };
   const AxisModel raw = AxisModel::fromParams(pout.data());
   const bool flip_t = raw.t_mm < 0;
   AxisModel probe = flip_t ? flipT(raw) : raw;
   const bool flip_z = canonicalizeAxisDirection(&probe);
   auto canonical = [&](const AxisModel& a) {
     AxisModel b = flip_t ? flipT(a) : a;
-    return flip_z ? flipZ(b) : b;
+    return flip_z ? flippedAxisDirection(b) : b;
   };
   const AxisModel solved = canonical(raw);
   if (flip_z)

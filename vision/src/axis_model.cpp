@@ -46,24 +46,25 @@ Eigen::Isometry3d AxisModel::camFromTarget(double theta) const {
   return cam_from_target;
 }
 
+AxisModel flippedAxisDirection(const AxisModel& m) {
+  // Flip Z_w (and Y_w, to stay right-handed): X_w' = diag(1,-1,-1) X_w; the
+  // target origin stays at (t, 0, 0) and every angle changes sign.
+  const Eigen::Matrix3d F = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  AxisModel f = m;
+  f.rvec_cam_from_world = rvecFromRotation(m.R_cam_from_world() * F);
+  f.rvec_world_from_target = rvecFromRotation(F * m.R_world_from_target());
+  return f;
+}
+
 bool canonicalizeAxisDirection(AxisModel* m) {
   const Eigen::Vector3d a = m->axisDirectionInCamera();
-  const Eigen::Vector3d p = m->axisPointInCamera();
-  // Closest point of the axis to the camera centre, and the way back to it.
-  const Eigen::Vector3d closest = p - a * a.dot(p);
-  const Eigen::Vector3d to_camera = -closest;
   // The line of sight to the axis: if the axis is nearly perpendicular to it,
   // use "up in the image" instead.
-  const Eigen::Vector3d sight = p.normalized();
+  const Eigen::Vector3d sight = m->axisPointInCamera().normalized();
   double score = -a.dot(sight);  // > 0: a points back towards the camera
   if (std::abs(score) < 0.05) score = -a.y();
-  (void)to_camera;
   if (score >= 0) return false;
-  // Flip Z_w (and X_w, to stay right-handed): world' = Rx(pi) world.
-  // X_w' = diag(1,-1,-1) X_w; the target origin stays at (t, 0, 0).
-  const Eigen::Matrix3d F = Eigen::Vector3d(1, -1, -1).asDiagonal();
-  m->rvec_cam_from_world = rvecFromRotation(m->R_cam_from_world() * F);
-  m->rvec_world_from_target = rvecFromRotation(F * m->R_world_from_target());
+  *m = flippedAxisDirection(*m);
   return true;
 }
 

@@ -90,6 +90,8 @@ inline Eigen::Matrix3d Rz(double theta) {
 // axis is within ~3 deg of perpendicular to the line of sight, "towards the
 // camera" is undefined and Z_w is oriented to point up in the image (-y_cam).
 bool canonicalizeAxisDirection(AxisModel* axis);
+// The same geometry with Z_w reversed (every angle negated).
+AxisModel flippedAxisDirection(const AxisModel& axis);
 
 // Wraps an angle in radians to (-pi, pi].
 double wrapAngle(double a);
