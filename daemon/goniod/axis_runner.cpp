@@ -1,4 +1,5 @@
 #include "gonio/daemon/axis_runner.h"
+#include "gonio/daemon/clock.h"
 
 #include <time.h>
 
@@ -12,11 +13,6 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-std::int64_t monoNs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
 
 std::uint16_t statusBits(vision::AngleStatus s) {
   using vision::AngleStatus;

@@ -27,22 +27,13 @@
 #include "gonio/bus/can/socketcan.h"
 #include "gonio/camera/factory.h"
 #include "gonio/daemon/axis_runner.h"
+#include "gonio/daemon/clock.h"
 
 namespace gonio::daemon {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::int64_t monoNs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
-std::int64_t wallNs() {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
 
 void logLine(const std::string& s) {
   std::fprintf(stderr, "goniod: %s\n", s.c_str());
