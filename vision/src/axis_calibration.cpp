@@ -525,6 +525,7 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
   res.calibration.camera = CameraIntrinsics::fromParams(intr.data(), width, height);
   res.calibration.target = target;
   res.calibration.axis = solved;
+  res.calibration.rms_px = res.rms_px;
   res.theta_rad = theta;
   res.ok = true;
   return res;

@@ -66,6 +66,7 @@ struct CalibrationFile {
   vision::AxisCalibration axisCalibration() const {
     vision::AxisCalibration c{camera, target, axis};
     c.covariance = covariance;
+    c.rms_px = provenance.rms_px;
     return c;
   }
 };

@@ -59,6 +59,10 @@ struct AxisCalibration {
   // angle estimator propagates it into every angle's sigma.
   Eigen::Matrix<double, kNumParams, kNumParams> covariance =
       Eigen::Matrix<double, kNumParams, kNumParams>::Zero();
+  // Reprojection RMS of the calibration's own fit, per point (2-D), pixels:
+  // the corner noise the calibration saw. A frame whose residuals are far
+  // above it no longer fits the calibration (camera moved). 0 = unknown.
+  double rms_px = 0;
 };
 
 // Projection of a target point X_t (3 values, z = 0) at angle theta (radians);
