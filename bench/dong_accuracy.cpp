@@ -19,6 +19,7 @@
 
 #include "gonio/app/scenes.h"
 #include "gonio/vision/angle_estimator.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
 
 using namespace gonio;
@@ -181,7 +182,7 @@ int main(int argc, char** argv) {
         // keeps a 0.5 deg error beyond 4 sigma.
         eo.max_sigma_deg = 90;  // gate applied below, so both views come from one run
         eo.outlier_px = 3 + 4 * sigma;
-        const AngleEstimator est(cal.calibration, eo);
+        const FrameMeasurer est(cal.calibration, {eo});
         double e = 0;
         std::chrono::duration<double, std::micro> est_time{0};
         for (int k = 0; k < 100; ++k) {
@@ -190,7 +191,7 @@ int main(int argc, char** argv) {
           for (auto& p : uv) p += sigma * Eigen::Vector2d(N(rng), N(rng));
           std::shuffle(uv.begin(), uv.end(), rng);
           const auto t1 = std::chrono::steady_clock::now();
-          const AngleResult r = est.estimate(uv);
+          const AngleResult r = est.measurePoints(uv);
           est_time += std::chrono::steady_clock::now() - t1;
           ++row.total;
           if (!r.ok()) continue;

@@ -11,6 +11,7 @@
 
 #include "gonio/app/scenes.h"
 #include "gonio/vision/angle_estimator.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/corner_detect.h"
 #include "gonio/vision/render.h"
 
@@ -33,7 +34,7 @@ int main(int argc, char** argv) {
     AngleEstimatorOptions o;
     o.eligibility_ratio = 0;  // off: we are measuring what it should be
     o.max_sigma_deg = 1;
-    const AngleEstimator est(c, o);
+    const FrameMeasurer est(c, {o});
     std::uniform_real_distribution<double> U(-89, 89);
     for (int k = 0; k < frames; ++k) {
       const double th = U(rng);
@@ -44,7 +45,7 @@ int main(int argc, char** argv) {
       const RenderedFrame f = renderTarget(c.camera, c.target, c.axis.camFromTarget(th * M_PI / 180), ro);
       std::vector<Eigen::Vector2d> uv;
       for (const Corner& cr : detectCorners(f.image)) uv.push_back(cr.uv);
-      const AngleResult r = est.estimate(uv);
+      const AngleResult r = est.measurePoints(uv);
       ++total;
       if (r.d_ratio <= 0) {  // refused before the eligibility check: no grid ratio
         ++no_ratio[angleStatusName(r.status)];

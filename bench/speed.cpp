@@ -12,6 +12,7 @@
 
 #include "gonio/app/scenes.h"
 #include "gonio/vision/angle_estimator.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
 #include "gonio/vision/corner_detect.h"
 #include "gonio/vision/render.h"
@@ -42,14 +43,14 @@ std::vector<Eigen::Vector2d> points(const AxisCalibration& c, double theta, doub
 
 void BM_AngleFromPoints(benchmark::State& state) {
   const AxisCalibration c = scene(640, 480);
-  const AngleEstimator est(c);
+  const FrameMeasurer est(c);
   std::mt19937_64 rng(1);
   std::vector<std::vector<Eigen::Vector2d>> frames;
   for (int k = 0; k < 64; ++k) frames.push_back(points(c, (5 + k * 1.3) * kDeg, 0.1, rng));
   size_t k = 0;
   int ok = 0;
   for (auto _ : state) {
-    const AngleResult r = est.estimate(frames[k++ % frames.size()]);
+    const AngleResult r = est.measurePoints(frames[k++ % frames.size()]);
     ok += r.ok();
     benchmark::DoNotOptimize(r.theta_rad);
   }
@@ -60,7 +61,9 @@ BENCHMARK(BM_AngleFromPoints)->Unit(benchmark::kMicrosecond);
 void BM_MeasureImage(benchmark::State& state) {
   const int w = static_cast<int>(state.range(0)), h = w * 3 / 4;
   const AxisCalibration c = scene(w, h);
-  const AngleEstimator est(c);
+  FrameMeasurerOptions fo;
+  fo.tracking = false;  // full detection on every frame
+  FrameMeasurer est(c, fo);
   RenderOptions ro;
   ro.blur_sigma_px = 0.8 * w / 640.0;
   ro.noise_sigma_grey = 2;
@@ -69,15 +72,10 @@ void BM_MeasureImage(benchmark::State& state) {
     ro.seed = k + 1;
     images.push_back(renderTarget(c.camera, c.target, c.axis.camFromTarget((10 + 9 * k) * kDeg), ro).image);
   }
-  CornerDetectorOptions co;
   size_t k = 0;
   int ok = 0;
   for (auto _ : state) {
-    const std::vector<Corner> corners = detectCorners(images[k++ % images.size()], co);
-    std::vector<Eigen::Vector2d> uv;
-    uv.reserve(corners.size());
-    for (const Corner& cr : corners) uv.push_back(cr.uv);
-    const AngleResult r = est.estimate(uv);
+    const AngleResult r = est.measure(images[k++ % images.size()]).result;
     ok += r.ok();
     benchmark::DoNotOptimize(r.theta_rad);
   }

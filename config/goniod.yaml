@@ -27,6 +27,8 @@ axes:
     calibration: calibration/synthetic-rudder.yaml   # required: from `gonio calibrate axis`
     direction: 1                                  # default sign; the state file's value wins
     tracking: true                                # predict and refine corners frame to frame
+    mismatch_alarm_frames: 5                      # consecutive frames the calibration no longer fits
+                                                  # (camera moved) -> CalibrationMismatch alarm bit
     camera:
       backend: synthetic                          # folder | video | synthetic
       fps: 15
@@ -44,6 +46,9 @@ axes:
       max_rms_px: 1.5
       eligibility_ratio: 6                        # d_max / d_min (Dong sec. 5.B.1); 0 disables
       min_points: 6
+      mismatch_floor_px: 0.1                      # corner noise floor (px RMS per point) of the
+                                                  # moved-camera test; the calibration's rms_px if larger
+      mismatch_p: 1.0e-6                          # its false-alarm probability per frame
     rate:
       accel_noise_deg_s2: 1.0                     # Kalman process noise: lower = smoother rate, more lag
     detector:

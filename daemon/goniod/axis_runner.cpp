@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "gonio/vision/rate_filter.h"
-#include "gonio/vision/tracker.h"
+#include "gonio/vision/frame_measurer.h"
 
 namespace gonio::daemon {
 namespace {
@@ -18,13 +18,14 @@ std::uint16_t statusBits(vision::AngleStatus s) {
   using vision::AngleStatus;
   switch (s) {
     case AngleStatus::kOk: return bus::kStatusOk;
-    case AngleStatus::kNoPoints:
+    case AngleStatus::kNoTarget:
     case AngleStatus::kTooFewPoints: return bus::kStatusNoTarget;
     case AngleStatus::kIneligible: return bus::kStatusIneligible;
     case AngleStatus::kAmbiguous:
     case AngleStatus::kResidual:
     case AngleStatus::kUncertain:
-    case AngleStatus::kInconsistent: return bus::kStatusUncertain;
+    case AngleStatus::kInconsistent:
+    case AngleStatus::kCalibrationMismatch: return bus::kStatusUncertain;
   }
   return bus::kStatusUncertain;
 }
@@ -151,75 +152,85 @@ void AxisRunner::acquire() {
   }
 }
 
-void AxisRunner::measure() {
-  std::unique_ptr<vision::AngleTracker> tracker;
+// The measure thread's state: what a calibration change resets.
+struct AxisRunner::MeasureState {
+  std::unique_ptr<vision::FrameMeasurer> measurer;
+  std::shared_ptr<const vision::AxisCalibration> calib;
   std::uint64_t generation = ~std::uint64_t{0};
-  vision::RateFilter filter(config_.rate);
+  vision::RateFilter filter;
+  vision::MismatchAlarm alarm;
   std::uint32_t counter = 0;
+};
+
+// Waits for the next frame; picks up a new calibration. False: none (yet).
+bool AxisRunner::nextFrame(MeasureState* st, Arrived* a) {
+  std::unique_lock lock(mu_);
+  cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_ || !queue_.empty(); });
+  ++heartbeat_;
+  if (stop_ || queue_.empty()) return false;
+  *a = std::move(queue_.front());
+  queue_.pop_front();
+  cv_.notify_all();  // room in the queue (see acquire's backpressure)
+  if (calibration_generation_ != st->generation) {
+    st->generation = calibration_generation_;
+    st->calib = calibration_;
+    st->measurer = st->calib ? std::make_unique<vision::FrameMeasurer>(*st->calib, config_.measurerOptions())
+                             : nullptr;
+    st->filter.reset();
+    st->alarm.reset();
+  }
+  return true;
+}
+
+// One frame through the FrameMeasurer, the rate filter and the alarm.
+void AxisRunner::measureFrame(MeasureState* st, const camera::Frame& f, bus::Measurement* m) {
+  const double t_s = f.t_capture_mono_ns * 1e-9;
+  std::optional<double> expected;
+  if (st->filter.initialised()) expected = st->filter.angle(t_s);
+  const vision::FrameMeasurer::Output out = st->measurer->measure(f.image, expected);
+  const vision::AngleResult& r = out.result;
+  m->points = static_cast<std::uint16_t>(std::clamp(r.points, 0, 65535));
+  m->status = statusBits(r.status);
+  if (st->alarm.update(r.status)) m->status |= bus::kStatusCalibrationMismatch;
+  mismatch_alarm_ = st->alarm.raised();
+  if (!r.ok()) return;
+  st->filter.update(t_s, r.theta_rad, r.sigma_rad);
+  const double raw_deg = r.theta_rad / kDeg;
+  last_raw_deg_ = raw_deg;
+  const int dir = direction_.load();
+  m->valid = !st->alarm.raised();
+  m->angle_deg = vision::wrapAngle(dir * (raw_deg - tare_deg_.load()) * kDeg) / kDeg;
+  if (m->angle_deg == -180.0) m->angle_deg = 180.0;
+  m->rate_deg_s = st->filter.initialised() ? dir * st->filter.rate() / kDeg : 0.0;
+  m->sigma_deg = r.sigma_rad / kDeg;
+  ++ok_;
+  if (out.tracked) ++tracked_;
+}
+
+void AxisRunner::measure() {
+  MeasureState st;
+  st.filter = vision::RateFilter(config_.rate);
+  st.alarm = vision::MismatchAlarm(config_.mismatch_alarm_frames);
   while (!stop_) {
-    camera::Frame f;
-    std::int64_t t_arrival = 0;
-    std::shared_ptr<const vision::AxisCalibration> calib;
-    {
-      std::unique_lock lock(mu_);
-      cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_ || !queue_.empty(); });
-      ++heartbeat_;
-      if (stop_) return;
-      if (queue_.empty()) continue;
-      f = std::move(queue_.front().frame);
-      t_arrival = queue_.front().t_arrival_mono_ns;
-      queue_.pop_front();
-      cv_.notify_all();  // room in the queue (see acquire's backpressure)
-      calib = calibration_;
-      if (calibration_generation_ != generation) {
-        generation = calibration_generation_;
-        tracker = calib ? std::make_unique<vision::AngleTracker>(*calib, config_.estimator, config_.tracker)
-                        : nullptr;
-        filter.reset();
-      }
-    }
+    Arrived a;
+    if (!nextFrame(&st, &a)) continue;
+    const camera::Frame& f = a.frame;
     bus::Measurement m;
     m.axis = index_;
     m.sequence = f.sequence;
-    m.counter = ++counter;
+    m.counter = ++st.counter;
     m.t_capture_mono_ns = f.t_capture_mono_ns;
     m.t_capture_wall_ns = f.t_capture_wall_ns;
-    m.t_arrival_mono_ns = t_arrival;
+    m.t_arrival_mono_ns = a.t_arrival_mono_ns;
     m.truth_angle_deg = f.truth_angle_deg;
-    const int dir = direction_.load();
-    if (!tracker) {
+    if (!st.measurer) {
       m.status = bus::kStatusCalibrationMissing;
-    } else if (calib->camera.width != f.image.cols || calib->camera.height != f.image.rows) {
+    } else if (st.calib->camera.width != f.image.cols || st.calib->camera.height != f.image.rows) {
       m.status = bus::kStatusCalibrationMissing;  // wrong image size: this calibration does not apply
     } else if (!enabled_) {
       m.status = bus::kStatusDisabled;
     } else {
-      const double t_s = f.t_capture_mono_ns * 1e-9;
-      std::optional<double> expected;
-      if (filter.initialised()) expected = filter.angle(t_s);
-      const vision::AngleTracker::Output out =
-          config_.tracking ? tracker->process(f.image, expected)
-                           : vision::AngleTracker::Output{tracker->estimator().estimate([&] {
-                               std::vector<Eigen::Vector2d> uv;
-                               for (const auto& c : vision::detectCorners(f.image, config_.tracker.detector))
-                                 uv.push_back(c.uv);
-                               return uv;
-                             }()), false};
-      const vision::AngleResult& r = out.result;
-      m.points = static_cast<std::uint16_t>(std::clamp(r.points, 0, 65535));
-      m.status = statusBits(r.status);
-      if (r.ok()) {
-        filter.update(t_s, r.theta_rad, r.sigma_rad);
-        const double raw_deg = r.theta_rad / kDeg;
-        last_raw_deg_ = raw_deg;
-        m.valid = true;
-        m.angle_deg = vision::wrapAngle(dir * (raw_deg - tare_deg_.load()) * kDeg) / kDeg;
-        if (m.angle_deg == -180.0) m.angle_deg = 180.0;
-        m.rate_deg_s = filter.initialised() ? dir * filter.rate() / kDeg : 0.0;
-        m.sigma_deg = r.sigma_rad / kDeg;
-        ++ok_;
-        if (out.tracked) ++tracked_;
-      }
+      measureFrame(&st, f, &m);
     }
     m.t_result_mono_ns = monoNs();
     ++measured_;

@@ -203,6 +203,9 @@ app::Result<DaemonConfig> loadConfig(const std::string& path) {
         s.get("direction", &a.direction);
         if (a.direction != 1 && a.direction != -1) s.fail("direction", "must be 1 or -1");
         s.get("tracking", &a.tracking);
+        s.get("mismatch_alarm_frames", &a.mismatch_alarm_frames);
+        if (a.mismatch_alarm_frames < 1 || a.mismatch_alarm_frames > 1000)
+          s.fail("mismatch_alarm_frames", "must be 1..1000 (consecutive frames)");
         readCamera(s.child("camera"), dir, &a.camera, &a.scene_path);
         if (a.camera.backend == "synthetic") {
           // The synthetic camera renders the scene an axis calibration file
@@ -229,6 +232,8 @@ app::Result<DaemonConfig> loadConfig(const std::string& path) {
           e.get("eligibility_ratio", &o.eligibility_ratio);
           e.get("tau_m_fraction", &o.tau_m_fraction);
           e.get("tau_alpha_deg", &o.tau_alpha_deg);
+          e.get("mismatch_floor_px", &o.mismatch_floor_px);
+          e.get("mismatch_p", &o.mismatch_p);
           if (const std::string why = o.validate(); !why.empty()) e.fail("", why);
         }
         {

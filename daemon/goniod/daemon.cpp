@@ -137,6 +137,7 @@ class Daemon {
     std::int64_t last_stale_pub = 0;
     std::int64_t last_periodic_pub = 0;
     bool stale = false;
+    bool mismatch_alarm = false;     // CalibrationMismatch bit of the last measurement
   };
   std::vector<AxisLive> live_;
   std::vector<std::uint64_t> last_heartbeat_;
@@ -284,6 +285,14 @@ void Daemon::drain() {
       if (l.stale) logLine("axis " + axes_[m.axis]->config().name + ": measuring again");
       l.stale = false;
     }
+    const bool alarm = (m.status & bus::kStatusCalibrationMismatch) != 0;
+    if (alarm != l.mismatch_alarm)
+      logLine("axis " + axes_[m.axis]->config().name +
+              (alarm ? ": ALARM: the calibration no longer fits the images (camera moved, zoomed or "
+                       "rolled since calibration?); no angle until it fits again or a new calibration "
+                       "is loaded"
+                     : ": the calibration fits the images again; alarm cleared"));
+    l.mismatch_alarm = alarm;
     // A camera fault rides on every message of that axis until it clears.
     const CameraState cs = axes_[m.axis]->cameraState();
     if (cs == CameraState::kFailed || cs == CameraState::kEnded) m.status |= bus::kStatusCameraFault;
@@ -364,6 +373,7 @@ std::string Daemon::statusText() const {
     if (l.stale) o << "stale (" << cameraStateName(axes_[i]->cameraState()) << ")";
     else if (l.last.valid) o << l.last.angle_deg << " deg";
     else o << "no angle (status 0x" << std::hex << l.last.status << std::dec << ")";
+    if (l.mismatch_alarm) o << ", ALARM: calibration no longer fits (camera moved?)";
   }
   return o.str();
 }

@@ -20,6 +20,7 @@
 #include "gonio/app/simulate.h"
 #include "gonio/app/target_file.h"
 #include "gonio/vision/angle_estimator.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
 #include "gonio/vision/calibration_distance.h"
 #include "gonio/vision/corner_detect.h"
@@ -375,55 +376,86 @@ struct MeasureArgs {
   vision::CornerDetectorOptions det;
 };
 
+// Every image of the folder through the FrameMeasurer (full detection: the
+// frames are independent), one row each.
+std::optional<Failure> measureImages(const MeasureArgs& a, const CalibrationFile& cal,
+                                     vision::FrameMeasurer* fm, Console& console,
+                                     std::vector<AngleRow>* rows) {
+  auto files = listImages(a.src.images);
+  if (!files) return input(files.error());
+  const int n = static_cast<int>(files->size());
+  for (int i = 0; i < n; ++i) {
+    const ImageFile& f = files->at(i);
+    console.progress("measure:", i + 1, n, fs::path(f.path).filename().string());
+    auto img = loadGreyImage(f.path);
+    if (!img) return input(img.error());
+    if (img->cols != cal.camera.width || img->rows != cal.camera.height)
+      return input(f.path + ": image is " + std::to_string(img->cols) + "x" +
+                   std::to_string(img->rows) + ", the calibration " + a.calibration + " is for " +
+                   std::to_string(cal.camera.width) + "x" + std::to_string(cal.camera.height));
+    rows->push_back(angleRowFromResult(f.frame, fm->measure(img.value()).result));
+  }
+  return std::nullopt;
+}
+
+std::optional<Failure> measurePointsFile(const MeasureArgs& a, const vision::FrameMeasurer& fm,
+                                         Console& console, std::vector<AngleRow>* rows) {
+  auto frames = readPointsCsv(a.src.points);
+  if (!frames) return input(frames.error());
+  const int n = static_cast<int>(frames->size());
+  for (int i = 0; i < n; ++i) {
+    const PointsFrame& f = frames->at(i);
+    if (n >= 50 && (i + 1) % 50 == 0) console.progress("measure:", i + 1, n, f.name);
+    rows->push_back(angleRowFromResult(f.name, fm.measurePoints(f.uv)));
+  }
+  return std::nullopt;
+}
+
+// The moved-camera summary: how many frames the calibration no longer fits,
+// and where goniod's alarm (kAlarmFrames consecutive ones) would have risen.
+void warnIfCalibrationMisfits(const std::vector<AngleRow>& rows) {
+  constexpr int kAlarmFrames = 5;  // goniod's default mismatch_alarm_frames
+  vision::MismatchAlarm alarm(kAlarmFrames);
+  int misfits = 0;
+  std::string first, alarm_at;
+  for (const AngleRow& r : rows) {
+    const bool mismatch = r.status == "calibration_mismatch";
+    const auto s = mismatch ? vision::AngleStatus::kCalibrationMismatch
+                   : r.status == "residual" ? vision::AngleStatus::kResidual
+                   : r.status == "ok"       ? vision::AngleStatus::kOk
+                                            : vision::AngleStatus::kNoTarget;
+    if (mismatch && misfits++ == 0) first = r.frame;
+    if (alarm.update(s) && alarm_at.empty()) alarm_at = r.frame;
+  }
+  if (misfits == 0) return;
+  std::fprintf(stderr,
+               "gonio measure: warning: the calibration no longer fits the images: %d of %zu frames "
+               "calibration_mismatch (first: %s%s%s); the camera moved, zoomed or rolled since "
+               "calibration, or the lens changed: recalibrate\n",
+               misfits, rows.size(), first.c_str(), alarm_at.empty() ? "" : "; goniod's alarm from ",
+               alarm_at.c_str());
+}
+
 std::optional<Failure> cmdMeasure(const MeasureArgs& a, Console& console) {
   if (auto f = checkSource(a.src)) return f;
-  if (const std::string why = a.est.validate(); !why.empty()) return usage(why);
-  if (const std::string why = a.det.validate(); !why.empty()) return usage(why);
+  vision::FrameMeasurerOptions fo;
+  fo.estimator = a.est;
+  fo.tracker.detector = a.det;
+  fo.tracking = false;
+  if (const std::string why = fo.validate(); !why.empty()) return usage(why);
   if (auto f = checkOutput(a.out)) return f;
   auto cal = readAxisCalibrationFile(a.calibration);
   if (!cal) return input(cal.error());
-  const vision::AngleEstimator estimator(cal->axisCalibration(), a.est);
+  vision::FrameMeasurer fm(cal->axisCalibration(), fo);
   std::vector<AngleRow> rows;
-  if (!a.src.images.empty()) {
-    auto files = listImages(a.src.images);
-    if (!files) return input(files.error());
-    const int n = static_cast<int>(files->size());
-    for (int i = 0; i < n; ++i) {
-      const ImageFile& f = files->at(i);
-      console.progress("measure:", i + 1, n, fs::path(f.path).filename().string());
-      auto img = loadGreyImage(f.path);
-      if (!img) return input(img.error());
-      if (img->cols != cal->camera.width || img->rows != cal->camera.height)
-        return input(f.path + ": image is " + std::to_string(img->cols) + "x" +
-                     std::to_string(img->rows) + ", the calibration " + a.calibration + " is for " +
-                     std::to_string(cal->camera.width) + "x" + std::to_string(cal->camera.height));
-      const auto corners = vision::detectCorners(img.value(), a.det);
-      if (corners.empty()) {
-        AngleRow r;
-        r.frame = f.frame;
-        r.status = "no_target";
-        rows.push_back(r);
-        continue;
-      }
-      std::vector<Eigen::Vector2d> uv;
-      uv.reserve(corners.size());
-      for (const auto& c : corners) uv.push_back(c.uv);
-      rows.push_back(angleRowFromResult(f.frame, estimator.estimate(uv)));
-    }
-  } else {
-    auto frames = readPointsCsv(a.src.points);
-    if (!frames) return input(frames.error());
-    const int n = static_cast<int>(frames->size());
-    for (int i = 0; i < n; ++i) {
-      const PointsFrame& f = frames->at(i);
-      if (n >= 50 && (i + 1) % 50 == 0) console.progress("measure:", i + 1, n, f.name);
-      rows.push_back(angleRowFromResult(f.name, estimator.estimate(f.uv)));
-    }
-  }
+  const auto failed = a.src.images.empty() ? measurePointsFile(a, fm, console, &rows)
+                                           : measureImages(a, cal.value(), &fm, console, &rows);
+  if (failed) return failed;
   if (auto st = writeAnglesCsv(a.out, rows); !st) return input(st.error());
   int ok = 0;
   for (const auto& r : rows) ok += r.status == "ok";
   std::printf("%s: %zu frames, %d with an angle\n", a.out.c_str(), rows.size(), ok);
+  warnIfCalibrationMisfits(rows);
   return std::nullopt;
 }
 
@@ -609,6 +641,10 @@ int runGonio(int argc, char** argv) {
   me->add_option("--max-sigma-deg", ma.est.max_sigma_deg, "sigma limit, degrees");
   me->add_option("--tau-m", ma.est.tau_m_fraction, "circle-score threshold as a fraction of the square");
   me->add_option("--tau-alpha-deg", ma.est.tau_alpha_deg, "histogram half-width, degrees");
+  me->add_option("--mismatch-floor-px", ma.est.mismatch_floor_px,
+                 "moved-camera test: corner noise floor, px RMS (the calibration's rms_px if larger)");
+  me->add_option("--mismatch-p", ma.est.mismatch_p,
+                 "moved-camera test: false-alarm probability per frame");
   me->add_option("--min-spacing-px", ma.det.min_spacing_px, "corner detector: smallest corner spacing");
   me->add_option("--min-contrast", ma.det.min_contrast, "corner detector: grey levels between squares");
   me->add_option("--smoothing-px", ma.det.smoothing_sigma_px, "corner detector: Gaussian pre-smoothing sigma");

@@ -37,6 +37,14 @@ std::vector<Eigen::Vector2d> observe(const AxisCalibration& c, double theta, dou
 
 }  // namespace
 
+// The calibration as if fitted to corners of noise sigma_px per coordinate:
+// its reprojection RMS per point is sqrt(2) sigma (the moved-camera test
+// compares each frame's residuals with it).
+AxisCalibration seenAtNoise(AxisCalibration c, double sigma_px) {
+  c.rms_px = std::sqrt(2.0) * sigma_px;
+  return c;
+}
+
 TEST(AngleEstimator, JacobianMatchesAutodiff) {
   const Scene s = gonio::test::obliqueScene();
   const AngleEstimator est(s.truth);
@@ -77,9 +85,9 @@ TEST(AngleEstimator, NoiseFreeWholeTurn) {
 
 TEST(AngleEstimator, ReportedSigmaMatchesTheSpreadUnderNoise) {
   const Scene s = gonio::test::dongScene();
-  const AngleEstimator est(s.truth);
-  std::mt19937_64 rng(2);
   const double sigma_px = 0.5;
+  const AngleEstimator est(seenAtNoise(s.truth, sigma_px));
+  std::mt19937_64 rng(2);
   double sum2 = 0, sum_sigma = 0;
   const int n = 300;
   for (int k = 0; k < n; ++k) {
@@ -97,7 +105,7 @@ TEST(AngleEstimator, ReportedSigmaMatchesTheSpreadUnderNoise) {
 
 TEST(AngleEstimator, OcclusionAndSpuriousPoints) {
   const Scene s = gonio::test::inPlaneScene();
-  const AngleEstimator est(s.truth);
+  const AngleEstimator est(seenAtNoise(s.truth, 0.3));
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> U(0, 1);
   int answered = 0, trials = 0;
@@ -133,7 +141,7 @@ TEST(AngleEstimator, FewPointsGiveNoAngle) {
   auto uv = observe(s.truth, 0.6, 0.2, rng, [](int id, const Eigen::Vector2d&) { return id < 4; });
   const AngleResult r = est.estimate(uv);
   EXPECT_EQ(r.status, AngleStatus::kTooFewPoints);
-  EXPECT_EQ(est.estimate({}).status, AngleStatus::kNoPoints);
+  EXPECT_EQ(est.estimate({}).status, AngleStatus::kNoTarget);
 }
 
 TEST(AngleEstimator, RandomPointsAreNeverAnAngle) {
@@ -181,7 +189,7 @@ TEST(AngleEstimator, SymmetricBoardOnTheAxisIsAmbiguous) {
   // check the centre really is on the axis
   const Eigen::Vector3d c = s.truth.axis.targetPointInWorld({70, 50, 0});
   ASSERT_LT(c.head<2>().norm(), 1e-9);
-  const AngleEstimator est(s.truth);
+  const AngleEstimator est(seenAtNoise(s.truth, 0.1));
   std::mt19937_64 rng(7);
   for (double deg : {-120.0, 10.0, 75.0}) {
     const AngleResult r = est.estimate(observe(s.truth, deg * kDeg, 0.1, rng));
@@ -193,9 +201,9 @@ TEST(AngleEstimator, ObliqueViewsBeyondTheEligibilityRatioAreRefused) {
   const Scene s = gonio::test::obliqueScene();
   AngleEstimatorOptions o;
   o.eligibility_ratio = 1.5;  // Dong 2015, sec. 5.B.1
-  const AngleEstimator strict(s.truth, o);
+  const AngleEstimator strict(seenAtNoise(s.truth, 0.1), o);
   o.eligibility_ratio = 0;  // check disabled
-  const AngleEstimator lax(s.truth, o);
+  const AngleEstimator lax(seenAtNoise(s.truth, 0.1), o);
   std::mt19937_64 rng(8);
   const auto uv = observe(s.truth, 50 * kDeg, 0.1, rng);  // nearly edge-on
   const AngleResult r = strict.estimate(uv);

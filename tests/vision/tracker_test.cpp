@@ -1,4 +1,4 @@
-#include "gonio/vision/tracker.h"
+#include "gonio/vision/frame_measurer.h"
 
 #include <gtest/gtest.h>
 
@@ -63,9 +63,9 @@ TEST(RateFilter, FollowsAcrossTheSeamAndRestartsOnJumps) {
   EXPECT_LT(std::abs(f.rate()), 1e-3);
 }
 
-TEST(Tracker, TracksASequenceAndRelocksAfterAJump) {
+TEST(FrameMeasurerTracking, TracksASequenceAndRelocksAfterAJump) {
   const auto s = gonio::test::obliqueScene();
-  AngleTracker tr(s.truth);
+  FrameMeasurer tr(s.truth);
   int tracked = 0, ok = 0, frames = 0;
   double worst = 0;
   auto frame = [&](double deg, int seed, bool occlude) {
@@ -83,7 +83,7 @@ TEST(Tracker, TracksASequenceAndRelocksAfterAJump) {
   };
   for (int k = 0; k < 40; ++k) {
     const double deg = 20 * std::sin(k * 0.08);
-    const auto out = tr.process(frame(deg, k + 1, k >= 20 && k < 25));
+    const auto out = tr.measure(frame(deg, k + 1, k >= 20 && k < 25));
     ++frames;
     if (out.result.ok()) {
       ++ok;
@@ -95,21 +95,21 @@ TEST(Tracker, TracksASequenceAndRelocksAfterAJump) {
   EXPECT_GE(tracked, frames - 3);  // only the first frame (and maybe an occluded one) detects
   EXPECT_LT(worst, 0.02);
   // A jump far beyond the search radius: tracking fails, full detection relocks.
-  const auto out = tr.process(frame(-30, 99, false));
+  const auto out = tr.measure(frame(-30, 99, false));
   ASSERT_TRUE(out.result.ok());
   EXPECT_FALSE(out.tracked);
   EXPECT_NEAR(out.result.theta_rad / kDeg, -30, 0.02);
 }
 
-TEST(Tracker, NoBoardGivesNoAngleAndDropsTheLock) {
+TEST(FrameMeasurerTracking, NoBoardGivesNoAngleAndDropsTheLock) {
   const auto s = gonio::test::inPlaneScene();
-  AngleTracker tr(s.truth);
+  FrameMeasurer tr(s.truth);
   RenderOptions ro;
   const auto img = renderTarget(s.truth.camera, s.truth.target, s.truth.axis.camFromTarget(0.3), ro).image;
-  ASSERT_TRUE(tr.process(img).result.ok());
+  ASSERT_TRUE(tr.measure(img).result.ok());
   ASSERT_TRUE(tr.locked());
   cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(110));
-  const auto out = tr.process(blank);
+  const auto out = tr.measure(blank);
   EXPECT_FALSE(out.result.ok());
   EXPECT_FALSE(tr.locked());
 }

@@ -17,12 +17,23 @@ constexpr int kBins = 361;  // Dong 2015, Algorithm 1: bin k <-> (k - 181) deg, 
 // Circular distance between two angles (radians), in [0, pi].
 double angleDistance(double a, double b) { return std::abs(wrapAngle(a - b)); }
 
-struct Candidate {
-  int point;   // image point j
-  int target;  // target point i
-  double score_mm;
-  double theta;
-};
+// z with P(N(0, 1) > z) = p, by bisection on erfc (p in (0, 0.5)).
+double upperNormalQuantile(double p) {
+  double lo = 0, hi = 40;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// Upper quantile of chi-square with k degrees of freedom at the normal
+// quantile z (Wilson-Hilferty; within 1 % for k >= 10 at z <= 5).
+double chiSquareQuantile(double k, double z) {
+  const double a = 2.0 / (9.0 * k);
+  const double c = 1 - a + z * std::sqrt(a);
+  return k * c * c * c;
+}
 
 }  // namespace
 
@@ -34,8 +45,9 @@ const char* angleStatusName(AngleStatus s) {
     case AngleStatus::kResidual: return "residual";
     case AngleStatus::kUncertain: return "uncertain";
     case AngleStatus::kIneligible: return "ineligible";
-    case AngleStatus::kNoPoints: return "no_points";
+    case AngleStatus::kNoTarget: return "no_target";
     case AngleStatus::kInconsistent: return "inconsistent";
+    case AngleStatus::kCalibrationMismatch: return "calibration_mismatch";
   }
   return "unknown";
 }
@@ -53,6 +65,8 @@ std::string AngleEstimatorOptions::validate() const {
   if (!(outlier_px > 0)) return "outlier_px must be positive";
   if (!(min_inside_fraction >= 0 && min_inside_fraction <= 1))
     return "min_inside_fraction must be in [0, 1]";
+  if (!(mismatch_floor_px > 0)) return "mismatch_floor_px must be positive";
+  if (!(mismatch_p > 0 && mismatch_p < 0.5)) return "mismatch_p must be in (0, 0.5)";
   return {};
 }
 
@@ -67,6 +81,7 @@ AngleEstimator::AngleEstimator(const AxisCalibration& calibration,
     P_w0_[i] = calib_.axis.targetPointInWorld(calib_.target.point(i));
     radius_[i] = P_w0_[i].head<2>().norm();
   }
+  mismatch_z_ = upperNormalQuantile(options_.mismatch_p);
   // sigma_cal(theta) = sqrt(g C g^T), g = (J_theta^T J_p) / (J_theta^T J_theta):
   // first-order propagation of the calibration covariance C through the
   // refinement, over all target points (occlusion changes it little).
@@ -153,7 +168,7 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
   for (size_t k = 0; k < uv.size(); ++k)
     if (ids[k] >= 0 && ids[k] < n_targets && uv[k].allFinite()) use[k] = 1, ++n_use;
   if (n_use == 0) {
-    res.status = AngleStatus::kNoPoints;
+    res.status = AngleStatus::kNoTarget;
     return res;
   }
   double theta = theta0;
@@ -246,22 +261,61 @@ double AngleEstimator::gridRatio(const AngleResult& r, const std::vector<Eigen::
   return dmax > 0 ? dmax / dmin : 0;
 }
 
-AngleResult AngleEstimator::gate(AngleResult r, const std::vector<Eigen::Vector2d>& uv) const {
-  if (r.status != AngleStatus::kOk && r.status != AngleStatus::kNoPoints) return r;
-  if (r.points < options_.min_points) {
-    r.status = r.points == 0 ? AngleStatus::kNoPoints : AngleStatus::kTooFewPoints;
+double AngleEstimator::fitLimitPx(int points) const {
+  if (points <= 0) return std::numeric_limits<double>::infinity();
+  // Per coordinate the calibration saw sigma^2 = level^2 / 2; a frame's
+  // cost / sigma^2 is chi-square with 2n - 1 degrees of freedom (theta fitted).
+  const double level = std::max(calib_.rms_px, options_.mismatch_floor_px);
+  const double q = chiSquareQuantile(2.0 * points - 1, mismatch_z_);
+  return level * std::sqrt(q / (2.0 * points));
+}
+
+namespace {
+// A rival as good as the answer: as many points (nearly), a fit the noise
+// explains, another angle.
+bool rivalsAnswer(const AngleResult& rival, const AngleResult& best,
+                  const AngleEstimatorOptions& o, double rival_fit_limit_px) {
+  return rival.status == AngleStatus::kOk && rival.points >= o.min_points &&
+         rival.points >= o.ambiguity_ratio * best.points &&
+         rival.rms_px <= std::min(o.max_rms_px, rival_fit_limit_px) &&
+         angleDistance(rival.theta_rad, best.theta_rad) > 2 * o.tau_alpha_deg * kDeg;
+}
+}  // namespace
+
+AngleResult AngleEstimator::gate(AngleEvidence e, const std::vector<Eigen::Vector2d>& uv) const {
+  AngleResult& r = e.best;
+  if (r.status != AngleStatus::kOk) return r;
+  auto refuse = [&](AngleStatus s) {
+    r.status = s;
     return r;
-  }
-  r.d_ratio = gridRatio(r, uv);
+  };
+  if (r.points < options_.min_points) return refuse(AngleStatus::kTooFewPoints);
+  for (const AngleResult& rival : e.rivals)
+    if (rivalsAnswer(rival, r, options_, fitLimitPx(rival.points)))
+      return refuse(AngleStatus::kAmbiguous);
+  // A wrong angle predicts the board where real corners are not matched to it.
+  if (e.inside_fraction < options_.min_inside_fraction) return refuse(AngleStatus::kInconsistent);
+  r.d_ratio = gridRatio(r, uv);  // Dong 2015, sec. 5.B.1
   if (options_.eligibility_ratio > 0 && r.d_ratio > options_.eligibility_ratio)
-    r.status = AngleStatus::kIneligible;
-  else if (r.rms_px > options_.max_rms_px)
-    r.status = AngleStatus::kResidual;
-  else if (r.sigma_rad > options_.max_sigma_deg * kDeg)
-    r.status = AngleStatus::kUncertain;
-  else
-    r.status = AngleStatus::kOk;
-  return r;
+    return refuse(AngleStatus::kIneligible);
+  if (r.rms_px > options_.max_rms_px) return refuse(AngleStatus::kResidual);
+  if (r.rms_px > fitLimitPx(r.points)) return refuse(AngleStatus::kCalibrationMismatch);
+  if (!(r.sigma_rad <= options_.max_sigma_deg * kDeg)) return refuse(AngleStatus::kUncertain);
+  return refuse(AngleStatus::kOk);
+}
+
+AngleResult AngleEstimator::estimateLabeled(const std::vector<Eigen::Vector2d>& uv,
+                                            const std::vector<int>& ids, double theta0) const {
+  AngleEvidence e;
+  e.best = refine(uv, ids, theta0);
+  if (e.best.status != AngleStatus::kOk) return e.best;
+  int usable = 0;
+  for (int id : ids) usable += id >= 0;
+  e.inside_fraction = usable > 0 ? static_cast<double>(e.best.points) / usable : 1.0;
+  // Every labeled point is inside the predicted board, so a labeling shifted
+  // by one column or row competes only through its fit.
+  e.rivals = gridShifts(e.best, uv, false);
+  return gate(std::move(e), uv);
 }
 
 // Re-match by reprojection at theta: each image point to the nearest predicted
@@ -310,214 +364,6 @@ double AngleEstimator::insideFraction(const AngleResult& r, const std::vector<Ei
     matched += r.match[j] >= 0;
   }
   return inside > 0 ? static_cast<double>(matched) / inside : 1.0;
-}
-
-AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) const {
-  AngleResult out;
-  out.match.assign(uv.size(), -1);
-  if (uv.empty()) {
-    out.status = AngleStatus::kNoPoints;
-    return out;
-  }
-  const int n_targets = static_cast<int>(P_w0_.size());
-  const double tau_a = options_.tau_alpha_deg * kDeg;
-
-  // Camera centre and viewing rays in the world frame.
-  const Eigen::Matrix3d R_wc = R_cw_.transpose();
-  const Eigen::Vector3d C_w = -R_wc * calib_.axis.T_cam_from_world;
-  std::vector<Eigen::Vector3d> ray(uv.size());
-  for (size_t j = 0; j < uv.size(); ++j) {
-    const Eigen::Vector2d xn = unprojectToNormalized(calib_.camera, uv[j]);
-    ray[j] = R_wc * Eigen::Vector3d(xn.x(), xn.y(), 1.0);
-  }
-
-  // Dong's tau_m = 0.1 d first; where that finds too few consistent matches
-  // (noise larger than tau_m in the target plane), widen it twice.
-  for (const double widen : {1.0, 2.0, 4.0}) {
-    const double tau_m = widen * options_.tau_m_fraction * calib_.target.minSpacing();
-    out = AngleResult{};
-    out.match.assign(uv.size(), -1);
-    // 1. Possible matches by the circle score (Dong 2015, eqs. 18-19), with the
-    // angle each implies (eq. 20).
-    std::vector<Candidate> cand;
-    cand.reserve(uv.size() * 8);
-    for (size_t j = 0; j < uv.size(); ++j) {
-      const Eigen::Vector3d& d = ray[j];
-      if (!uv[j].allFinite() || std::abs(d.z()) < 1e-9) continue;
-      double last_z = std::numeric_limits<double>::quiet_NaN();
-      Eigen::Vector2d hit(0, 0);
-      bool hit_ok = false;
-      for (int i = 0; i < n_targets; ++i) {
-        const double z = P_w0_[i].z();
-        if (z != last_z) {  // target points often share z: reuse the intersection
-          last_z = z;
-          const double lambda = (z - C_w.z()) / d.z();
-          hit_ok = lambda > 0;
-          hit = (C_w + lambda * d).head<2>();
-        }
-        if (!hit_ok) continue;
-        const double score = std::abs(hit.norm() - radius_[i]);
-        if (score > tau_m) continue;
-        const double th = wrapAngle(std::atan2(hit.y(), hit.x()) -
-                                    std::atan2(P_w0_[i].y(), P_w0_[i].x()));
-        cand.push_back({static_cast<int>(j), i, score, th});
-      }
-    }
-    if (cand.empty()) {
-      out.status = AngleStatus::kTooFewPoints;
-      continue;
-    }
-
-    // 2. Histogram vote: bin k (0-based) <-> (k - 180) deg; each candidate votes
-    // for every bin within tau_alpha of its angle (circularly: -180 == 180).
-    std::array<int, kBins> H{};
-    const int reach = static_cast<int>(std::ceil(options_.tau_alpha_deg)) + 1;
-    for (const Candidate& c : cand) {
-      const double deg = c.theta / kDeg;
-      const int centre = static_cast<int>(std::lround(deg));
-      for (int b = centre - reach; b <= centre + reach; ++b) {
-        if (std::abs(b - deg) >= options_.tau_alpha_deg) continue;
-        int bb = b;
-        while (bb < -180) bb += 360;
-        while (bb > 180) bb -= 360;
-        ++H[bb + 180];
-        if (bb == 180) ++H[0];        // -180 and 180 are the same direction
-        else if (bb == -180) ++H[360];
-      }
-    }
-    // Peaks: the best bin, then the best ones at least 3 tau_alpha away from it
-    // and from each other (candidates for symmetric or repetitive ambiguities).
-    std::vector<int> peaks;
-    {
-      std::array<int, kBins> h = H;
-      for (int p = 0; p < 3; ++p) {
-        const int k = static_cast<int>(std::max_element(h.begin(), h.end()) - h.begin());
-        if (h[k] <= 0) break;
-        peaks.push_back(k);
-        for (int b = 0; b < kBins; ++b)
-          if (angleDistance((b - 180) * kDeg, (k - 180) * kDeg) < 3 * tau_a + 1.5 * kDeg) h[b] = 0;
-      }
-    }
-
-    // 3. One-to-one matching around each peak, then 4. LM refinement; the peak
-    // whose refinement explains most points wins.
-    struct Hypothesis {
-      AngleResult r;
-      int votes;
-    };
-    std::vector<Hypothesis> hyps;
-    for (int k : peaks) {
-      const double theta_peak = (k - 180) * kDeg;
-      // Best target per image point (Dong's M_j), then keep the best image point
-      // per target so the matching is one-to-one both ways.
-      std::vector<int> best_t(uv.size(), -1);
-      std::vector<double> best_s(uv.size(), std::numeric_limits<double>::infinity());
-      for (const Candidate& c : cand) {
-        if (angleDistance(c.theta, theta_peak) >= tau_a) continue;
-        if (c.score_mm < best_s[c.point]) best_s[c.point] = c.score_mm, best_t[c.point] = c.target;
-      }
-      std::vector<int> owner(n_targets, -1);
-      for (size_t j = 0; j < uv.size(); ++j) {
-        const int t = best_t[j];
-        if (t < 0) continue;
-        if (owner[t] < 0 || best_s[j] < best_s[owner[t]]) owner[t] = static_cast<int>(j);
-      }
-      std::vector<int> ids(uv.size(), -1);
-      for (int t = 0; t < n_targets; ++t)
-        if (owner[t] >= 0) ids[owner[t]] = t;
-      AngleResult r = refine(uv, ids, theta_peak);
-      if (r.status != AngleStatus::kOk) continue;
-      AngleResult r2 = rematchAt(uv, r.theta_rad);
-      if (r2.status == AngleStatus::kOk && r2.points >= r.points) r = std::move(r2);
-      hyps.push_back({std::move(r), H[k]});
-    }
-    if (hyps.empty()) {
-      out.status = AngleStatus::kTooFewPoints;
-      continue;
-    }
-    std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
-      if (a.r.points != b.r.points) return a.r.points > b.r.points;
-      return a.r.rms_px < b.r.rms_px;
-    });
-    // Grid-shift check: where the board's rows run along the direction of
-    // rotation, the board turned by one square's angle looks like itself
-    // shifted by one column, and noise can make Algorithm 1 settle there
-    // (every id off by one, the angle off by degrees). The true answer then
-    // leaves image points inside the predicted board unexplained: try the
-    // matching shifted by one column and one row each way.
-    double inside = insideFraction(hyps[0].r, uv);
-    if (inside < 0.97) {
-      const int cols = calib_.target.cols;
-      const AngleResult best = hyps[0].r;
-      for (const int s : {1, -1, cols, -cols}) {
-        std::vector<int> ids(uv.size(), -1);
-        for (size_t j = 0; j < uv.size(); ++j) {
-          const int t = best.match[j];
-          if (t < 0) continue;
-          const int u = t + s;
-          if (u < 0 || u >= n_targets) continue;
-          if ((s == 1 || s == -1) && u / cols != t / cols) continue;  // stays in its row
-          ids[j] = u;
-        }
-        AngleResult r = refine(uv, ids, best.theta_rad);
-        if (r.status != AngleStatus::kOk) continue;
-        r = rematchAt(uv, r.theta_rad);
-        if (r.status != AngleStatus::kOk) continue;
-        bool duplicate = false;
-        for (const Hypothesis& h : hyps)
-          duplicate |= angleDistance(h.r.theta_rad, r.theta_rad) < 0.1 * kDeg;
-        if (!duplicate) hyps.push_back({std::move(r), 0});
-      }
-      std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
-        if (a.r.points != b.r.points) return a.r.points > b.r.points;
-        return a.r.rms_px < b.r.rms_px;
-      });
-      if (hyps[0].r.theta_rad != best.theta_rad || hyps[0].r.points != best.points)
-        inside = insideFraction(hyps[0].r, uv);
-    }
-    out = std::move(hyps[0].r);
-
-    // Status checks, most fundamental first. The angle stays in theta_rad for
-    // diagnostics, but callers must not use it unless status is kOk.
-    if (out.points < options_.min_points) {
-      out.status = AngleStatus::kTooFewPoints;
-      continue;  // a wider tau_m may find more
-    }
-    if (hyps.size() > 1) {
-      const AngleResult& second = hyps[1].r;
-      if (second.points >= options_.min_points &&
-          second.points >= options_.ambiguity_ratio * out.points &&
-          second.rms_px <= options_.max_rms_px &&
-          angleDistance(second.theta_rad, out.theta_rad) > 2 * tau_a) {
-        out.status = AngleStatus::kAmbiguous;
-        return out;  // definitive: the data fit two angles
-      }
-    }
-    // Consistency: the image points inside the predicted board outline must be
-    // mostly explained. A wrong angle predicts the board where real corners are
-    // not matched to it.
-    if (inside < options_.min_inside_fraction) {
-      out.status = AngleStatus::kInconsistent;
-      continue;
-    }
-    // Eligibility (Dong 2015, sec. 5.B.1).
-    out.d_ratio = gridRatio(out, uv);
-    if (options_.eligibility_ratio > 0 && out.d_ratio > options_.eligibility_ratio) {
-      out.status = AngleStatus::kIneligible;
-      return out;  // definitive: a property of the view
-    }
-    if (out.rms_px > options_.max_rms_px) {
-      out.status = AngleStatus::kResidual;
-      continue;
-    }
-    if (out.sigma_rad > options_.max_sigma_deg * kDeg) {
-      out.status = AngleStatus::kUncertain;
-      return out;  // definitive: more candidates would not make it surer
-    }
-    out.status = AngleStatus::kOk;
-    return out;
-  }
-  return out;
 }
 
 }  // namespace gonio::vision

@@ -14,58 +14,40 @@ std::string TrackerOptions::validate() const {
   return detector.validate();
 }
 
-AngleTracker::AngleTracker(const AxisCalibration& calibration,
-                           const AngleEstimatorOptions& estimator, const TrackerOptions& options)
-    : est_(calibration, estimator), options_(options) {}
+namespace {
+// Smallest predicted grid spacing: it bounds the search radius.
+double smallestSpacing(const Target& t, const std::vector<Eigen::Vector2d>& pred) {
+  double spacing = std::numeric_limits<double>::infinity();
+  for (int id = 0; id < t.numPoints(); ++id) {
+    if (id % t.cols + 1 < t.cols) spacing = std::min(spacing, (pred[id + 1] - pred[id]).norm());
+    if (id + t.cols < t.numPoints()) spacing = std::min(spacing, (pred[id + t.cols] - pred[id]).norm());
+  }
+  return spacing;
+}
+}  // namespace
 
-AngleTracker::Output AngleTracker::process(const cv::Mat& gray, std::optional<double> expected) {
-  Output out;
-  if (locked_) {
-    const double theta0 = expected.value_or(last_theta_);
-    const std::vector<Eigen::Vector2d> pred = est_.predict(theta0);
-    const Target& t = est_.calibration().target;
-    // Smallest predicted grid spacing bounds the search radius.
-    double spacing = std::numeric_limits<double>::infinity();
-    for (int id = 0; id < t.numPoints(); ++id) {
-      if (id % t.cols + 1 < t.cols) spacing = std::min(spacing, (pred[id + 1] - pred[id]).norm());
-      if (id + t.cols < t.numPoints()) spacing = std::min(spacing, (pred[id + t.cols] - pred[id]).norm());
-    }
-    std::vector<Eigen::Vector2d> seeds;
-    std::vector<int> seed_ids;
-    const double m = options_.image_margin_px;
-    for (int id = 0; id < t.numPoints(); ++id) {
-      const Eigen::Vector2d& p = pred[id];
-      if (p.x() < m || p.y() < m || p.x() > gray.cols - 1 - m || p.y() > gray.rows - 1 - m) continue;
-      seeds.push_back(p);
-      seed_ids.push_back(id);
-    }
-    if (!seeds.empty() && std::isfinite(spacing)) {
-      std::vector<bool> ok;
-      const std::vector<Eigen::Vector2d> refined =
-          refineCorners(gray, seeds, options_.search_fraction * spacing, &ok, options_.detector);
-      std::vector<Eigen::Vector2d> uv;
-      std::vector<int> ids;
-      for (size_t k = 0; k < refined.size(); ++k)
-        if (ok[k]) uv.push_back(refined[k]), ids.push_back(seed_ids[k]);
-      if (uv.size() >= options_.min_tracked_fraction * seeds.size()) {
-        AngleResult r = est_.gate(est_.refine(uv, ids, theta0), uv);
-        if (r.ok()) {
-          last_theta_ = r.theta_rad;
-          out.result = std::move(r);
-          out.tracked = true;
-          return out;
-        }
-      }
-    }
-    locked_ = false;  // lost: full detection below
+TrackedCorners trackCorners(const AngleEstimator& est, const cv::Mat& gray, double theta0,
+                            const TrackerOptions& options) {
+  TrackedCorners out;
+  const std::vector<Eigen::Vector2d> pred = est.predict(theta0);
+  const double spacing = smallestSpacing(est.calibration().target, pred);
+  if (!std::isfinite(spacing)) return out;
+  std::vector<Eigen::Vector2d> seeds;
+  std::vector<int> seed_ids;
+  const double m = options.image_margin_px;
+  for (int id = 0; id < static_cast<int>(pred.size()); ++id) {
+    const Eigen::Vector2d& p = pred[id];
+    if (p.x() < m || p.y() < m || p.x() > gray.cols - 1 - m || p.y() > gray.rows - 1 - m) continue;
+    seeds.push_back(p);
+    seed_ids.push_back(id);
   }
-  std::vector<Eigen::Vector2d> uv;
-  for (const Corner& c : detectCorners(gray, options_.detector)) uv.push_back(c.uv);
-  out.result = est_.estimate(uv);
-  if (out.result.ok()) {
-    locked_ = true;
-    last_theta_ = out.result.theta_rad;
-  }
+  out.predicted = static_cast<int>(seeds.size());
+  if (seeds.empty()) return out;
+  std::vector<bool> ok;
+  const std::vector<Eigen::Vector2d> refined =
+      refineCorners(gray, seeds, options.search_fraction * spacing, &ok, options.detector);
+  for (size_t k = 0; k < refined.size(); ++k)
+    if (ok[k]) out.uv.push_back(refined[k]), out.ids.push_back(seed_ids[k]);
   return out;
 }
 

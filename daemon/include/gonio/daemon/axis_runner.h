@@ -59,10 +59,19 @@ class AxisRunner {
   const AxisConfig& config() const { return config_; }
   int index() const { return index_; }
   bool hasCalibration() const;
+  // The CalibrationMismatch alarm (config mismatch_alarm_frames) is raised.
+  bool mismatchAlarm() const { return mismatch_alarm_.load(); }
 
  private:
+  struct Arrived {
+    camera::Frame frame;
+    std::int64_t t_arrival_mono_ns;  // when next() handed it over
+  };
+  struct MeasureState;
   void acquire();
   void measure();
+  bool nextFrame(MeasureState* st, Arrived* a);
+  void measureFrame(MeasureState* st, const camera::Frame& f, bus::Measurement* m);
 
   const int index_;
   const AxisConfig config_;
@@ -73,10 +82,6 @@ class AxisRunner {
   std::thread acq_thread_, meas_thread_;
   mutable std::mutex mu_;              // guards queue_, calibration_, camera_error_
   std::condition_variable cv_;
-  struct Arrived {
-    camera::Frame frame;
-    std::int64_t t_arrival_mono_ns;  // when next() handed it over
-  };
   std::deque<Arrived> queue_;
   std::shared_ptr<const vision::AxisCalibration> calibration_;
   std::uint64_t calibration_generation_ = 0;
@@ -86,6 +91,7 @@ class AxisRunner {
   std::atomic<double> tare_deg_{0.0};
   std::atomic<int> direction_{1};
   std::atomic<bool> enabled_{true};
+  std::atomic<bool> mismatch_alarm_{false};
   std::atomic<double> last_raw_deg_{std::numeric_limits<double>::quiet_NaN()};
   std::atomic<std::uint64_t> frames_{0}, dropped_{0}, measured_{0}, ok_{0}, tracked_{0}, heartbeat_{0};
 };

@@ -14,7 +14,7 @@
 #include "gonio/bus/modbus/modbus_server.h"
 #include "gonio/camera/camera_config.h"
 #include "gonio/vision/rate_filter.h"
-#include "gonio/vision/tracker.h"
+#include "gonio/vision/frame_measurer.h"
 
 namespace gonio::daemon {
 
@@ -26,7 +26,12 @@ struct AxisConfig {
   vision::AngleEstimatorOptions estimator;
   vision::TrackerOptions tracker;
   vision::RateFilterOptions rate;
+  vision::FrameMeasurerOptions measurerOptions() const { return {estimator, tracker, tracking}; }
   bool tracking = true;             // false: full detection on every frame
+  // This many consecutive frames that the calibration no longer fits
+  // (calibration_mismatch or residual) raise the CalibrationMismatch alarm;
+  // as many consecutive ok frames, or a calibration reload, clear it.
+  int mismatch_alarm_frames = 5;
   int direction = 1;                // default sign (the state file's tare/direction win)
 };
 

@@ -19,8 +19,11 @@ enum class AngleStatus {
   kResidual,       // residual RMS above max_rms_px
   kUncertain,      // sigma_theta above max_sigma_deg
   kIneligible,     // oblique view: d_max > eligibility_ratio * d_min (Dong sec. 5.B.1)
-  kNoPoints,       // no image points at all
+  kNoTarget,       // no image points at all: no board in the frame
   kInconsistent,   // the image points inside the predicted board do not fit it
+  // The residuals are far above the corner noise the calibration saw: the
+  // calibration no longer fits the images (camera moved, zoomed or rolled).
+  kCalibrationMismatch,
 };
 const char* angleStatusName(AngleStatus s);  // one word: ok, too_few_points, ...
 
@@ -38,11 +41,17 @@ struct AngleEstimatorOptions {
   // Of the image points inside the predicted board outline, at least this
   // fraction must be matched (a wrong angle leaves real corners unexplained).
   double min_inside_fraction = 0.8;
+  // Moved-camera test: a frame whose residual RMS is above what the
+  // calibration's own residual level (AxisCalibration::rms_px, floored at
+  // mismatch_floor_px for the detector) explains at false-alarm probability
+  // mismatch_p (chi-square over the frame's points) is kCalibrationMismatch.
+  double mismatch_floor_px = 0.1;
+  double mismatch_p = 1e-6;
   std::string validate() const;
 };
 
 struct AngleResult {
-  AngleStatus status = AngleStatus::kNoPoints;
+  AngleStatus status = AngleStatus::kNoTarget;
   double theta_rad = 0;    // valid only when status == kOk (also set, for diagnostics, otherwise)
   double sigma_rad = 0;    // 1-sigma: hypot(sigma_meas_rad, sigma_cal_rad)
   double sigma_meas_rad = 0;  // from this frame's residuals and the refinement's covariance
@@ -55,21 +64,37 @@ struct AngleResult {
   bool ok() const { return status == AngleStatus::kOk; }
 };
 
+// What the gate judges: the answer chosen (by Algorithm 1 or by tracking) and
+// the hypotheses that compete with it.
+struct AngleEvidence {
+  AngleResult best;                 // refined answer; status kOk when the refinement worked
+  std::vector<AngleResult> rivals;  // other refined hypotheses (other peaks, grid shifts)
+  double inside_fraction = 1;       // of the image points inside the predicted board, matched
+};
+
 // Precomputes the per-target-point quantities Algorithm 1 needs, so that each
 // frame costs only the matching and the refinement. Cheap to copy.
 class AngleEstimator {
  public:
   AngleEstimator(const AxisCalibration& calibration, const AngleEstimatorOptions& options = {});
 
-  // Full Algorithm 1 over the whole turn (-180, 180].
+  // Full Algorithm 1 over the whole turn (-180, 180], gated. Dong's tau_m
+  // first; where the gate refuses for want of matches, a wider tau_m.
   AngleResult estimate(const std::vector<Eigen::Vector2d>& uv) const;
-  // Refinement only, from labeled points (tracking: ids known from prediction).
+  // Tracking: ids known from a prediction at theta0. Refines, probes the
+  // grid shifts of the labeling, and applies the same gate.
+  AngleResult estimateLabeled(const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& ids,
+                              double theta0_rad) const;
+  // Refinement only, from labeled points; no gate.
   AngleResult refine(const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& ids,
                      double theta0_rad) const;
-  // The per-answer gates (min points, eligibility, residual, sigma) applied to
-  // a refinement result `r` of the image points `uv` (r.match indexes uv);
-  // sets r.status and r.d_ratio. estimate() applies them too.
-  AngleResult gate(AngleResult r, const std::vector<Eigen::Vector2d>& uv) const;
+  // The one gate, every check, most fundamental first: points, ambiguity,
+  // consistency, eligibility, residual, calibration fit, sigma. Sets status
+  // and d_ratio of e.best (whose match indexes uv) and returns it.
+  AngleResult gate(AngleEvidence e, const std::vector<Eigen::Vector2d>& uv) const;
+  // The largest residual RMS (per point, px) of `points` matched points that
+  // the calibration's corner noise explains (the moved-camera test).
+  double fitLimitPx(int points) const;
   // Predicted pixel positions of every target point at theta.
   std::vector<Eigen::Vector2d> predict(double theta_rad) const;
 
@@ -80,16 +105,31 @@ class AngleEstimator {
   const AngleEstimatorOptions& options() const { return options_; }
 
  private:
+  struct Candidate;
   // Residual uv - projection of target point `id` under R = R_cw Rz(theta),
   // and (if J) its derivative d(projection)/d(theta); dR = R_cw Rz'(theta).
   Eigen::Vector2d residual(const Eigen::Matrix3d& R, const Eigen::Matrix3d& dR, int id,
                            const Eigen::Vector2d& uv, Eigen::Vector2d* J) const;
+
+  // Algorithm 1's stages (algorithm1.cpp), one rung of the tau_m ladder.
+  AngleEvidence search(const std::vector<Eigen::Vector2d>& uv,
+                       const std::vector<Eigen::Vector3d>& rays, double tau_m) const;
+  std::vector<Eigen::Vector3d> viewingRays(const std::vector<Eigen::Vector2d>& uv) const;
+  std::vector<Candidate> circleCandidates(const std::vector<Eigen::Vector2d>& uv,
+                                          const std::vector<Eigen::Vector3d>& rays,
+                                          double tau_m) const;
+  std::vector<int> histogramPeaks(const std::vector<Candidate>& cand) const;
+  AngleResult hypothesisAtPeak(const std::vector<Candidate>& cand,
+                               const std::vector<Eigen::Vector2d>& uv, double theta_peak) const;
+  std::vector<AngleResult> gridShifts(const AngleResult& best, const std::vector<Eigen::Vector2d>& uv,
+                                      bool rematch) const;
 
   AxisCalibration calib_;
   AngleEstimatorOptions options_;
   Eigen::Matrix3d R_cw_;
   std::vector<Eigen::Vector3d> P_w0_;   // target points in world at theta = 0
   std::vector<double> radius_;          // their distance from the axis
+  double mismatch_z_ = 0;               // normal quantile of 1 - mismatch_p
   // Calibration-propagated sigma of theta on a grid over the turn (empty if
   // the calibration carries no covariance).
   std::vector<double> sigma_cal_grid_;

@@ -1,12 +1,12 @@
 // Frame-to-frame tracking of the target (ARCHITECTURE.md, "Measurement"):
-// after a lock, predict every corner from the expected angle, refine it
-// locally (refineCorners), refine theta from these labeled points and gate the
-// answer like Algorithm 1 does; when the gates fail, fall back to full
-// detection (detectCorners + Algorithm 1). Pure: no clocks, no I/O.
+// after a lock, predict every corner from the expected angle and refine it
+// locally (refineCorners). The labeled corners then go through the same gate
+// as Algorithm 1's (FrameMeasurer). Pure: no clocks, no I/O.
 #pragma once
 
 #include <opencv2/core.hpp>
-#include <optional>
+#include <string>
+#include <vector>
 
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/corner_detect.h"
@@ -21,27 +21,19 @@ struct TrackerOptions {
   std::string validate() const;
 };
 
-class AngleTracker {
- public:
-  AngleTracker(const AxisCalibration& calibration, const AngleEstimatorOptions& estimator = {},
-               const TrackerOptions& options = {});
-
-  struct Output {
-    AngleResult result;
-    bool tracked = false;  // answered by tracking (false: full detection, or no answer)
-  };
-  // `expected_theta_rad`: where the caller expects the board (e.g. the rate
-  // filter's prediction); without it the last answer is used.
-  Output process(const cv::Mat& gray, std::optional<double> expected_theta_rad = std::nullopt);
-  void reset() { locked_ = false; }
-  bool locked() const { return locked_; }
-  const AngleEstimator& estimator() const { return est_; }
-
- private:
-  AngleEstimator est_;
-  TrackerOptions options_;
-  bool locked_ = false;
-  double last_theta_ = 0;
+// Corners found near their prediction, with the target id each was predicted as.
+struct TrackedCorners {
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<int> ids;
+  int predicted = 0;  // predicted corners inside the image (tracking candidates)
+  // Enough of the predicted corners were found to try an answer.
+  bool usable(const TrackerOptions& o) const {
+    return predicted > 0 && uv.size() >= o.min_tracked_fraction * predicted;
+  }
 };
+
+// Predicts every corner at theta0 and refines each within the search radius.
+TrackedCorners trackCorners(const AngleEstimator& estimator, const cv::Mat& gray, double theta0_rad,
+                            const TrackerOptions& options);
 
 }  // namespace gonio::vision

@@ -20,6 +20,7 @@ enum StatusBit : std::uint16_t {
   kStatusStale = 1u << 5,               // no fresh measurement within the stale timeout
   kStatusUncertain = 1u << 6,           // sigma, residual or ambiguity gate refused the angle
   kStatusDisabled = 1u << 7,            // measurement disabled by command
+  kStatusCalibrationMismatch = 1u << 8,  // alarm: the calibration no longer fits the images
 };
 
 struct Measurement {
