@@ -429,7 +429,7 @@ void warnIfCalibrationMisfits(const std::vector<AngleRow>& rows) {
   }
   if (misfits == 0) return;
   std::fprintf(stderr,
-               "gonio measure: warning: the calibration no longer fits the images: %d of %zu frames "
+               "gonio: warning: the calibration no longer fits the images: %d of %zu frames "
                "calibration_mismatch (first: %s%s%s); the camera moved, zoomed or rolled since "
                "calibration, or the lens changed: recalibrate\n",
                misfits, rows.size(), first.c_str(), alarm_at.empty() ? "" : "; goniod's alarm from ",
