@@ -83,6 +83,34 @@ void BM_MeasureImage(benchmark::State& state) {
 }
 BENCHMARK(BM_MeasureImage)->Arg(640)->Arg(1280)->Unit(benchmark::kMillisecond);
 
+// goniod's path: tracking from the previous answer (predict, refine the
+// corners locally, refine theta, the full gate), a small turn per frame.
+void BM_TrackImage(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0)), h = w * 3 / 4;
+  const AxisCalibration c = scene(w, h);
+  FrameMeasurer fm(c);
+  RenderOptions ro;
+  ro.blur_sigma_px = 0.8 * w / 640.0;
+  ro.noise_sigma_grey = 2;
+  std::vector<cv::Mat> images;
+  for (int k = 0; k < 16; ++k) {
+    ro.seed = k + 1;
+    const double deg = 30 + 2 * std::sin(k * 2 * M_PI / 16);  // a closed loop of small steps
+    images.push_back(renderTarget(c.camera, c.target, c.axis.camFromTarget(deg * kDeg), ro).image);
+  }
+  size_t k = 0;
+  int ok = 0, tracked = 0;
+  for (auto _ : state) {
+    const FrameMeasurer::Output out = fm.measure(images[k++ % images.size()]);
+    ok += out.result.ok();
+    tracked += out.tracked;
+    benchmark::DoNotOptimize(out.result.theta_rad);
+  }
+  state.counters["ok_fraction"] = static_cast<double>(ok) / state.iterations();
+  state.counters["tracked_fraction"] = static_cast<double>(tracked) / state.iterations();
+}
+BENCHMARK(BM_TrackImage)->Arg(640)->Arg(1280)->Unit(benchmark::kMicrosecond);
+
 void BM_DetectCornersOnly(benchmark::State& state) {
   const int w = static_cast<int>(state.range(0)), h = w * 3 / 4;
   const AxisCalibration c = scene(w, h);

@@ -89,7 +89,7 @@ AngleEvidence AngleEstimator::search(const std::vector<Eigen::Vector2d>& uv,
   // leaves image points inside the predicted board unexplained.
   if (e.inside_fraction < 0.97) {
     const AngleResult first = hyps[0];
-    for (AngleResult& r : gridShifts(first, uv, true)) {
+    for (AngleResult& r : gridShifts(first, uv, true, std::numeric_limits<double>::infinity())) {
       bool duplicate = false;
       for (const AngleResult& h : hyps) duplicate |= angleDistance(h.theta_rad, r.theta_rad) < 0.1 * kDeg;
       if (!duplicate) hyps.push_back(std::move(r));
@@ -197,14 +197,18 @@ AngleResult AngleEstimator::hypothesisAtPeak(const std::vector<Candidate>& cand,
 }
 
 // The labeling of `best` shifted by one column and one row each way, each
-// refined (and, with `rematch`, re-matched by reprojection at its angle).
+// refined (with `rematch`, from best's angle and re-matched by reprojection at
+// its own; without, from the turn that maps the board onto its shift). Only
+// the shifts whose geometric misfit is at most max_misfit_px are tried.
 std::vector<AngleResult> AngleEstimator::gridShifts(const AngleResult& best,
                                                     const std::vector<Eigen::Vector2d>& uv,
-                                                    bool rematch) const {
+                                                    bool rematch, double max_misfit_px) const {
   const int n_targets = static_cast<int>(P_w0_.size());
   const int cols = calib_.target.cols;
   std::vector<AngleResult> out;
-  for (const int s : {1, -1, cols, -cols}) {
+  for (int k = 0; k < 4; ++k) {
+    if (shift_misfit_px_[k] > max_misfit_px) continue;
+    const int s = shift_steps_[k];
     std::vector<int> ids(uv.size(), -1);
     for (size_t j = 0; j < uv.size(); ++j) {
       const int t = best.match[j];
@@ -213,11 +217,44 @@ std::vector<AngleResult> AngleEstimator::gridShifts(const AngleResult& best,
       if ((s == 1 || s == -1) && u / cols != t / cols) continue;  // stays in its row
       ids[j] = u;
     }
-    AngleResult r = refine(uv, ids, best.theta_rad);
+    const double start = rematch ? best.theta_rad : best.theta_rad - shift_turn_rad_[k];
+    AngleResult r = refine(uv, ids, start);
     if (r.status == AngleStatus::kOk && rematch) r = rematchAt(uv, r.theta_rad);
     if (r.status == AngleStatus::kOk) out.push_back(std::move(r));
   }
   return out;
+}
+
+void AngleEstimator::precomputeGridShifts() {
+  const int n = static_cast<int>(P_w0_.size());
+  const int cols = calib_.target.cols;
+  shift_steps_ = {1, -1, cols, -cols};
+  Eigen::Vector3d mean_w = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& P : P_w0_) mean_w += P / std::max(n, 1);
+  const Eigen::Vector3d centre = R_cw_ * mean_w + calib_.axis.T_cam_from_world;
+  const double px_per_mm = calib_.camera.fx / std::max(centre.z(), 1e-9);
+  for (int k = 0; k < 4; ++k) {
+    const int s = shift_steps_[k];
+    // Turn about Z_w taking P[t] onto P[t + s] (least squares in XY).
+    double cross = 0, dot = 0;
+    std::vector<std::pair<int, int>> pairs;
+    for (int t = 0; t < n; ++t) {
+      const int u = t + s;
+      if (u < 0 || u >= n || ((s == 1 || s == -1) && u / cols != t / cols)) continue;
+      pairs.push_back({t, u});
+      const Eigen::Vector2d p = P_w0_[t].head<2>(), q = P_w0_[u].head<2>();
+      cross += p.x() * q.y() - p.y() * q.x();
+      dot += p.dot(q);
+    }
+    const double turn = std::atan2(cross, dot);
+    double e2 = 0;
+    for (const auto& [t, u] : pairs) e2 += (P_w0_[u] - Rz(turn) * P_w0_[t]).squaredNorm();
+    // refine() runs theta so that the image of id u lands where id t was:
+    // the shifted labeling fits at theta - turn.
+    shift_turn_rad_[k] = turn;
+    shift_misfit_px_[k] = pairs.empty() ? std::numeric_limits<double>::infinity()
+                                        : std::sqrt(e2 / pairs.size()) * px_per_mm;
+  }
 }
 
 }  // namespace gonio::vision

@@ -82,6 +82,7 @@ AngleEstimator::AngleEstimator(const AxisCalibration& calibration,
     radius_[i] = P_w0_[i].head<2>().norm();
   }
   mismatch_z_ = upperNormalQuantile(options_.mismatch_p);
+  precomputeGridShifts();
   // sigma_cal(theta) = sqrt(g C g^T), g = (J_theta^T J_p) / (J_theta^T J_theta):
   // first-order propagation of the calibration covariance C through the
   // refinement, over all target points (occlusion changes it little).
@@ -314,7 +315,9 @@ AngleResult AngleEstimator::estimateLabeled(const std::vector<Eigen::Vector2d>& 
   e.inside_fraction = usable > 0 ? static_cast<double>(e.best.points) / usable : 1.0;
   // Every labeled point is inside the predicted board, so a labeling shifted
   // by one column or row competes only through its fit.
-  e.rivals = gridShifts(e.best, uv, false);
+  // Only shifts the board's geometry allows at this noise are worth a try
+  // (a generous factor: a partial view can hide part of the misfit).
+  e.rivals = gridShifts(e.best, uv, false, 20 * fitLimitPx(e.best.points));
   return gate(std::move(e), uv);
 }
 

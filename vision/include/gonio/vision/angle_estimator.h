@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -122,7 +123,14 @@ class AngleEstimator {
   AngleResult hypothesisAtPeak(const std::vector<Candidate>& cand,
                                const std::vector<Eigen::Vector2d>& uv, double theta_peak) const;
   std::vector<AngleResult> gridShifts(const AngleResult& best, const std::vector<Eigen::Vector2d>& uv,
-                                      bool rematch) const;
+                                      bool rematch, double max_misfit_px) const;
+  // The four grid shifts (+1, -1 column, +1, -1 row): the turn about the axis
+  // that best maps the board onto itself shifted, and what is left of the
+  // shift after it (px at the board's distance). Properties of the
+  // calibration: where the misfit is large, no shifted labeling can fit.
+  void precomputeGridShifts();
+  std::array<int, 4> shift_steps_{};
+  std::array<double, 4> shift_turn_rad_{}, shift_misfit_px_{};
 
   AxisCalibration calib_;
   AngleEstimatorOptions options_;
