@@ -1,6 +1,7 @@
 #include "gonio/vision/rate_filter.h"
 
 #include <cmath>
+#include <limits>
 
 #include "gonio/vision/axis_model.h"
 
@@ -11,16 +12,24 @@ std::string RateFilterOptions::validate() const {
   if (!(reset_gap_s > 0)) return "reset_gap must be positive";
   if (!(gate_sigmas > 1)) return "gate_sigmas must be above 1";
   if (!(jump_rad > 0)) return "jump must be positive";
+  if (min_updates < 2) return "min_updates must be at least 2 (one measurement gives no rate)";
+  if (!(max_rate_sigma_rad_s > 0)) return "max_rate_sigma must be positive";
   return {};
+}
+
+void RateFilter::restart(double t, double z, double R) {
+  if (state_ == 2) ++restarts_;
+  state_ = 1;
+  updates_ = 1;
+  t_ = t;
+  x_ = {z, 0};
+  P_ << R, 0, 0, 1e4;  // rate unknown
 }
 
 void RateFilter::update(double t, double z, double sigma) {
   const double R = std::max(sigma * sigma, 1e-14);
   if (state_ == 0 || t - t_ > options_.reset_gap_s) {
-    state_ = 1;
-    t_ = t;
-    x_ = {z, 0};
-    P_ << R, 0, 0, 1e4;  // rate unknown
+    restart(t, z, R);
     return;
   }
   const double dt = std::max(t - t_, 1e-6);
@@ -34,12 +43,11 @@ void RateFilter::update(double t, double z, double sigma) {
   // Innovation on the circle: the measurement's branch nearest the prediction.
   const double y = wrapAngle(z - xp[0]);
   const double S = Pp(0, 0) + R;
+  // A jump the constant-velocity model cannot explain: the rate across it
+  // would be nonsense, so the filter starts again (and the rate is unknown).
   if (state_ == 2 && y * y > options_.gate_sigmas * options_.gate_sigmas * S &&
       std::abs(y) > options_.jump_rad) {
-    state_ = 1;
-    t_ = t;
-    x_ = {z, 0};
-    P_ << R, 0, 0, 1e4;
+    restart(t, z, R);
     return;
   }
   const Eigen::Vector2d K = Pp.col(0) / S;
@@ -48,10 +56,19 @@ void RateFilter::update(double t, double z, double sigma) {
   P_ = Pp - K * Pp.row(0);
   t_ = t;
   state_ = 2;
+  if (updates_ < std::numeric_limits<int>::max()) ++updates_;
 }
 
 double RateFilter::angle(double t) const { return wrapAngle(x_[0] + x_[1] * (t - t_)); }
 
-double RateFilter::rateSigma() const { return std::sqrt(std::max(0.0, P_(1, 1))); }
+double RateFilter::rateSigma() const {
+  if (state_ < 2) return std::numeric_limits<double>::infinity();
+  return std::sqrt(std::max(0.0, P_(1, 1)));
+}
+
+bool RateFilter::converged() const {
+  return state_ == 2 && updates_ >= options_.min_updates &&
+         rateSigma() <= options_.max_rate_sigma_rad_s;
+}
 
 }  // namespace gonio::vision
