@@ -215,7 +215,8 @@ void AxisRunner::measure() {
         m.valid = true;
         m.angle_deg = vision::wrapAngle(dir * (raw_deg - tare_deg_.load()) * kDeg) / kDeg;
         if (m.angle_deg == -180.0) m.angle_deg = 180.0;
-        m.rate_deg_s = filter.initialised() ? dir * filter.rate() / kDeg : 0.0;
+        m.rate_valid = filter.converged();  // not at start, after a reload or a jump
+        m.rate_deg_s = m.rate_valid ? dir * filter.rate() / kDeg : 0.0;
         m.sigma_deg = r.sigma_rad / kDeg;
         ++ok_;
         if (out.tracked) ++tracked_;

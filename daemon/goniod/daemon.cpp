@@ -199,7 +199,7 @@ bool Daemon::setup() {
       return false;
     }
     if (fresh)
-      std::fprintf(session_, "axis,counter,sequence,t_capture_wall_ns,t_capture_mono_ns,t_arrival_mono_ns,t_result_mono_ns,t_published_mono_ns,valid,angle_deg,rate_deg_s,sigma_deg,points,status,truth_angle_deg\n");
+      std::fprintf(session_, "axis,counter,sequence,t_capture_wall_ns,t_capture_mono_ns,t_arrival_mono_ns,t_result_mono_ns,t_published_mono_ns,valid,angle_deg,rate_deg_s,sigma_deg,points,status,truth_angle_deg,rate_valid\n");
   }
 
   for (size_t i = 0; i < cfg_.axes.size(); ++i) {
@@ -260,11 +260,11 @@ void Daemon::publish(const bus::Measurement& m) {
   if (modbus_) modbus_->update(m);
   if (session_) {
     // t_published: after the CAN write and the Modbus update (latency benchmarks).
-    std::fprintf(session_, "%d,%u,%llu,%lld,%lld,%lld,%lld,%lld,%d,%.6f,%.6f,%.6f,%u,%u,%.6f\n", m.axis, m.counter,
+    std::fprintf(session_, "%d,%u,%llu,%lld,%lld,%lld,%lld,%lld,%d,%.6f,%.6f,%.6f,%u,%u,%.6f,%d\n", m.axis, m.counter,
                  static_cast<unsigned long long>(m.sequence), static_cast<long long>(m.t_capture_wall_ns),
                  static_cast<long long>(m.t_capture_mono_ns), static_cast<long long>(m.t_arrival_mono_ns),
                  static_cast<long long>(m.t_result_mono_ns), static_cast<long long>(monoNs()), m.valid ? 1 : 0, m.angle_deg, m.rate_deg_s, m.sigma_deg,
-                 m.points, m.status, m.truth_angle_deg);
+                 m.points, m.status, m.truth_angle_deg, m.rate_valid ? 1 : 0);
   }
 }
 

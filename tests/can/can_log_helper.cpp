@@ -25,6 +25,52 @@ std::string num(double v) {
   return b;
 }
 
+// Ordinary values and every edge the encoder handles.
+std::vector<Measurement> testMeasurements() {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Measurement> ms;
+  const std::int64_t t0_wall = 1'765'600'000'000'000'000;  // 2025-12-13
+  for (int i = 0; i < 40; ++i) {
+    Measurement m;
+    m.axis = i % 4;
+    m.counter = static_cast<std::uint32_t>(250 + i);  // wraps past 255
+    m.sequence = 1000 + i;
+    m.t_capture_mono_ns = 1'000'000'000 + i * 10'000'000LL;
+    m.t_result_mono_ns = m.t_capture_mono_ns + 1'234'567 + i * 1000;
+    m.t_capture_wall_ns = t0_wall + i * 10'000'123LL;
+    m.valid = true;
+    m.rate_valid = true;
+    m.status = kStatusOk;
+    m.angle_deg = -179.5 + i * 9.2345678;
+    m.rate_deg_s = -50.0 + i * 2.5001;
+    m.sigma_deg = 0.0005 * i;
+    m.points = static_cast<std::uint16_t>(48 - i % 7);
+    ms.push_back(m);
+  }
+  // Edges: NaN angle, stale, saturated rate, huge sigma, -180, 180, many points,
+  // a rate the filter does not know yet next to an ok angle, the moved-camera alarm.
+  ms[3].angle_deg = nan;
+  ms[5].status = kStatusOk | kStatusStale;
+  ms[6].status = kStatusNoTarget | kStatusCameraFault;
+  ms[6].valid = false;
+  ms[7].rate_deg_s = 1e5;
+  ms[8].rate_deg_s = -1e5;
+  ms[9].rate_deg_s = nan;
+  ms[10].sigma_deg = 42;
+  ms[11].angle_deg = -180;
+  ms[12].angle_deg = 180;
+  ms[13].points = 600;
+  ms[14].status = kStatusOk | kStatusIneligible | kStatusCalibrationMissing | kStatusUncertain |
+                  kStatusDisabled;
+  ms[15].angle_deg = 359.99995;
+  ms[16].rate_valid = false;
+  ms[16].rate_deg_s = 0.0;
+  ms[17].status = kStatusOk | kStatusCalibrationMismatch;
+  ms[18].status = kStatusCalibrationMismatch | kStatusUncertain;
+  ms[18].valid = false;
+  return ms;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -49,40 +95,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", err.c_str());
     return 1;
   }
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  std::vector<Measurement> ms;
-  const std::int64_t t0_wall = 1'765'600'000'000'000'000;  // 2025-12-13
-  for (int i = 0; i < 40; ++i) {
-    Measurement m;
-    m.axis = i % 4;
-    m.counter = static_cast<std::uint32_t>(250 + i);  // wraps past 255
-    m.sequence = 1000 + i;
-    m.t_capture_mono_ns = 1'000'000'000 + i * 10'000'000LL;
-    m.t_result_mono_ns = m.t_capture_mono_ns + 1'234'567 + i * 1000;
-    m.t_capture_wall_ns = t0_wall + i * 10'000'123LL;
-    m.valid = true;
-    m.status = kStatusOk;
-    m.angle_deg = -179.5 + i * 9.2345678;
-    m.rate_deg_s = -50.0 + i * 2.5001;
-    m.sigma_deg = 0.0005 * i;
-    m.points = static_cast<std::uint16_t>(48 - i % 7);
-    ms.push_back(m);
-  }
-  // Edges: NaN angle, stale, saturated rate, huge sigma, -180, 180, many points.
-  ms[3].angle_deg = nan;
-  ms[5].status = kStatusOk | kStatusStale;
-  ms[6].status = kStatusNoTarget | kStatusCameraFault;
-  ms[6].valid = false;
-  ms[7].rate_deg_s = 1e5;
-  ms[8].rate_deg_s = -1e5;
-  ms[9].rate_deg_s = nan;
-  ms[10].sigma_deg = 42;
-  ms[11].angle_deg = -180;
-  ms[12].angle_deg = 180;
-  ms[13].points = 600;
-  ms[14].status = kStatusOk | kStatusIneligible | kStatusCalibrationMissing | kStatusUncertain |
-                  kStatusDisabled;
-  ms[15].angle_deg = 359.99995;
+  const std::vector<Measurement> ms = testMeasurements();
   for (const Measurement& m : ms) {
     t_line_ns = m.t_result_mono_ns + 1'765'600'000'000'000'000;
     for (const CanFrame& f : enc.encode(m)) {
@@ -94,11 +107,11 @@ int main(int argc, char** argv) {
     std::printf(
         "{\"axis\": %d, \"counter\": %u, \"t_capture_mono_ns\": %lld, \"t_result_mono_ns\": %lld, "
         "\"t_capture_wall_ns\": %lld, \"valid\": %s, \"angle_deg\": %s, \"rate_deg_s\": %s, "
-        "\"sigma_deg\": %s, \"points\": %u, \"status\": %u}\n",
+        "\"sigma_deg\": %s, \"points\": %u, \"status\": %u, \"rate_valid\": %s}\n",
         m.axis, m.counter, static_cast<long long>(m.t_capture_mono_ns),
         static_cast<long long>(m.t_result_mono_ns), static_cast<long long>(m.t_capture_wall_ns),
         m.valid ? "true" : "false", num(m.angle_deg).c_str(), num(m.rate_deg_s).c_str(),
-        num(m.sigma_deg).c_str(), m.points, m.status);
+        num(m.sigma_deg).c_str(), m.points, m.status, m.rate_valid ? "true" : "false");
   }
   // The command frames a bench would send (CMD is in the DBC too).
   const CanCommand commands[] = {

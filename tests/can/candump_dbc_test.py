@@ -22,7 +22,7 @@ except ImportError:
     sys.exit(1)
 
 LINE = re.compile(r"^\((\d{10})\.(\d{6})\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#((?:[0-9A-F]{2}){0,8})$")
-FAULTS = 0xFE  # NoTarget .. Disabled
+FAULTS = 0x1FE  # NoTarget .. Disabled, CalibrationMismatch
 NAMES = ["Ok", "NoTarget", "Ineligible", "CalibrationMissing", "CameraFault", "Stale",
          "Uncertain", "Disabled"]
 failures = []
@@ -52,39 +52,71 @@ def expected_angle_raw(a):
     return raw
 
 
-def run(helper, dbc_path, extended, workdir):
-    log = os.path.join(workdir, "ext.log" if extended else "std.log")
-    args = [helper, log] + (["--extended"] if extended else [])
-    out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
-    rows = [json.loads(l) for l in out.splitlines()]
-    ms = [r for r in rows if "command" not in r]
-    cmds = [r["command"] for r in rows if "command" in r]
-    db = cantools.database.load_file(dbc_path)  # strict: overlapping/oversized signals refused
-    lines = open(log).read().splitlines()
-    per = 3
-    check(len(lines) == per * len(ms) + len(cmds), f"{len(lines)} lines for {len(ms)} measurements")
-    check(len(cmds) > 0, "no command frames")
-    tag = "ext" if extended else "std"
+def decode_group(db, tag, extended, m, group):
+    """{kind: (message name, values, values with choices)} of one publish."""
+    decoded = {}
+    for line in group:
+        g = LINE.match(line)
+        check(g is not None, f"{tag}: line not in candump log format: {line!r}")
+        if not g:
+            continue
+        sec, usec, iface, hexid, data = g.groups()
+        check(iface == "can0", f"{tag}: interface {iface}")
+        t_line_us = (m["t_result_mono_ns"] + 1765600000000000000) // 1000
+        check(int(sec) * 1000000 + int(usec) == t_line_us, f"{tag}: timestamp of {line}")
+        check((len(hexid) == 8) == extended, f"{tag}: id width of {line}")
+        fid = int(hexid, 16)
+        msg = db.get_message_by_frame_id(fid)
+        check(msg.is_extended_frame == extended, f"{tag}: {msg.name} id width in DBC")
+        payload = bytes.fromhex(data)
+        check(len(payload) == msg.length, f"{tag}: {msg.name} DLC {len(payload)}")
+        decoded[msg.name.split("_")[-1]] = (msg.name, db.decode_message(fid, payload, decode_choices=False),
+                                           db.decode_message(fid, payload, decode_choices=True))
+    return decoded
+
+
+def check_angle_frame(ctx, m, a, a_named):
+    """ANGLE: the angle, every status bit by name, points. Returns whether Ok is due."""
+    raw = expected_angle_raw(m["angle_deg"])
+    if raw is None:
+        check(str(a_named["Angle"]) == "Invalid", f"{ctx}: NaN angle decodes as {a_named['Angle']}")
+    else:
+        check(abs(a["Angle"] - raw * 1e-4) < 1e-9, f"{ctx}: Angle {a['Angle']} != {raw * 1e-4}")
+        wrapped = math.remainder(m["angle_deg"], 360.0)
+        err = abs(math.remainder(a["Angle"] - wrapped, 360.0))
+        check(err <= 0.5e-4 + 1e-9, f"{ctx}: Angle {a['Angle']} off the input by {err}")
+        check(-180 < a["Angle"] <= 180, f"{ctx}: Angle {a['Angle']} outside (-180, 180]")
+    ok = bool(m["status"] & 1) and m["valid"] and raw is not None and not (m["status"] & FAULTS)
+    want_status = (m["status"] & ~1) | (1 if ok else 0)
+    for bit, nm in enumerate(NAMES):
+        check(a[nm] == (want_status >> bit) & 1, f"{ctx}: {nm} = {a[nm]}")
+    check(a["CalibrationMismatch"] == (m["status"] >> 8) & 1, f"{ctx}: CalibrationMismatch")
+    check(a["StatusReserved"] == 0, f"{ctx}: StatusReserved")
+    check(a["Points"] == min(m["points"], 255), f"{ctx}: Points {a['Points']}")
+    return ok
+
+
+def check_rate_frame(ctx, m, ok, r, r_named):
+    """RATE: "Invalid" unless the rate is finite, known and of an ok angle."""
+    rate = m["rate_deg_s"]
+    if not finite(rate) or not ok or not m["rate_valid"]:
+        check(str(r_named["Rate"]) == "Invalid",
+              f"{ctx}: a rate that is not finite, not known or of an angle not ok decodes as "
+              f"{r_named['Rate']}")
+    else:
+        want = max(-8388607, min(8388607, round_half_away(rate / 1e-3))) * 1e-3
+        check(abs(r["Rate"] - want) < 1e-9, f"{ctx}: Rate {r['Rate']} != {want}")
+    s = m["sigma_deg"]
+    want_sigma = 65535 if (not finite(s) or s < 0) else min(65535, round_half_away(s / 1e-4))
+    check(abs(r["Sigma"] - want_sigma * 1e-4) < 1e-9, f"{ctx}: Sigma {r['Sigma']}")
+    lat = max(0, min(65535, (m["t_result_mono_ns"] - m["t_capture_mono_ns"] + 5000) // 10000))
+    check(abs(r["Latency"] - lat * 0.01) < 1e-9, f"{ctx}: Latency {r['Latency']} != {lat * 0.01}")
+
+
+def check_measurements(db, tag, extended, ms, lines, per):
+    mismatch_seen = unknown_rate_next_to_ok = 0
     for i, m in enumerate(ms):
-        group = lines[per * i: per * i + per]
-        decoded = {}
-        for line in group:
-            g = LINE.match(line)
-            check(g is not None, f"{tag}: line not in candump log format: {line!r}")
-            if not g:
-                continue
-            sec, usec, iface, hexid, data = g.groups()
-            check(iface == "can0", f"{tag}: interface {iface}")
-            t_line_us = (m["t_result_mono_ns"] + 1765600000000000000) // 1000
-            check(int(sec) * 1000000 + int(usec) == t_line_us, f"{tag}: timestamp of {line}")
-            check((len(hexid) == 8) == extended, f"{tag}: id width of {line}")
-            fid = int(hexid, 16)
-            msg = db.get_message_by_frame_id(fid)
-            check(msg.is_extended_frame == extended, f"{tag}: {msg.name} id width in DBC")
-            payload = bytes.fromhex(data)
-            check(len(payload) == msg.length, f"{tag}: {msg.name} DLC {len(payload)}")
-            decoded[msg.name.split("_")[-1]] = (msg.name, db.decode_message(fid, payload, decode_choices=False),
-                                               db.decode_message(fid, payload, decode_choices=True))
+        decoded = decode_group(db, tag, extended, m, lines[per * i: per * i + per])
         check(set(decoded) == {"ANGLE", "RATE", "TIME"}, f"{tag}: frames of measurement {i}: {sorted(decoded)}")
         if set(decoded) != {"ANGLE", "RATE", "TIME"}:
             continue
@@ -95,40 +127,22 @@ def run(helper, dbc_path, extended, workdir):
         _, r, r_named = decoded["RATE"]
         _, t, _ = decoded["TIME"]
         ctx = f"{tag} measurement {i} {m}"
-
-        raw = expected_angle_raw(m["angle_deg"])
-        if raw is None:
-            check(str(a_named["Angle"]) == "Invalid", f"{ctx}: NaN angle decodes as {a_named['Angle']}")
-        else:
-            check(abs(a["Angle"] - raw * 1e-4) < 1e-9, f"{ctx}: Angle {a['Angle']} != {raw * 1e-4}")
-            wrapped = math.remainder(m["angle_deg"], 360.0)
-            err = abs(math.remainder(a["Angle"] - wrapped, 360.0))
-            check(err <= 0.5e-4 + 1e-9, f"{ctx}: Angle {a['Angle']} off the input by {err}")
-            check(-180 < a["Angle"] <= 180, f"{ctx}: Angle {a['Angle']} outside (-180, 180]")
-        ok = bool(m["status"] & 1) and m["valid"] and raw is not None and not (m["status"] & FAULTS)
-        want_status = (m["status"] & ~1) | (1 if ok else 0)
-        for bit, nm in enumerate(NAMES):
-            check(a[nm] == (want_status >> bit) & 1, f"{ctx}: {nm} = {a[nm]}")
-        check(a["StatusExt"] == 0, f"{ctx}: StatusExt")
-        check(a["Points"] == min(m["points"], 255), f"{ctx}: Points {a['Points']}")
+        ok = check_angle_frame(ctx, m, a, a_named)
+        check_rate_frame(ctx, m, ok, r, r_named)
         for sig in (a, r, t):
             check(sig["Counter"] == m["counter"] % 256, f"{ctx}: Counter {sig['Counter']}")
-
-        rate = m["rate_deg_s"]
-        if not finite(rate):
-            check(str(r_named["Rate"]) == "Invalid", f"{ctx}: NaN rate decodes as {r_named['Rate']}")
-        else:
-            want = max(-8388607, min(8388607, round_half_away(rate / 1e-3))) * 1e-3
-            check(abs(r["Rate"] - want) < 1e-9, f"{ctx}: Rate {r['Rate']} != {want}")
-        s = m["sigma_deg"]
-        want_sigma = 65535 if (not finite(s) or s < 0) else min(65535, round_half_away(s / 1e-4))
-        check(abs(r["Sigma"] - want_sigma * 1e-4) < 1e-9, f"{ctx}: Sigma {r['Sigma']}")
-        lat = max(0, min(65535, (m["t_result_mono_ns"] - m["t_capture_mono_ns"] + 5000) // 10000))
-        check(abs(r["Latency"] - lat * 0.01) < 1e-9, f"{ctx}: Latency {r['Latency']} != {lat * 0.01}")
         check(t["CaptureTime"] == m["t_capture_wall_ns"] // 1000, f"{ctx}: CaptureTime {t['CaptureTime']}")
+        mismatch_seen += a["CalibrationMismatch"] == 1
+        unknown_rate_next_to_ok += ok and not m["rate_valid"] and a["Ok"] == 1
+    # The edges are in the log, not just allowed by it.
+    check(mismatch_seen == 2, f"{tag}: {mismatch_seen} frames decoded with CalibrationMismatch, want 2")
+    check(unknown_rate_next_to_ok == 1,
+          f"{tag}: {unknown_rate_next_to_ok} Ok frames with an Invalid rate (rate not known), want 1")
 
-    # Command frames: the DBC's CMD messages decode what encodeCommand() wrote.
-    for c, line in zip(cmds, lines[per * len(ms):]):
+
+def check_commands(db, tag, cmds, lines):
+    """The DBC's CMD messages decode what encodeCommand() wrote."""
+    for c, line in zip(cmds, lines):
         g = LINE.match(line)
         check(g is not None, f"{tag}: command line {line!r}")
         if not g:
@@ -148,6 +162,8 @@ def run(helper, dbc_path, extended, workdir):
                                       "RefAngle": c["reference_deg"]})
         check(enc == payload, f"{tag}: cantools encodes {c} as {enc.hex()} not {payload.hex()}")
 
+
+def check_tools(tag, extended, log, lines, dbc_path, ms):
     # can-utils parses the file: one ASC frame line per log line, same ids.
     asc = subprocess.run(["log2asc", "-I", log, "can0"], check=True, capture_output=True, text=True).stdout
     frames = [l.split() for l in asc.splitlines() if re.match(r"^\s+\d+\.\d+ 1 ", l)]
@@ -162,6 +178,24 @@ def run(helper, dbc_path, extended, workdir):
                          input=open(log).read(), check=True, capture_output=True, text=True).stdout
     check(dec.count("GONIO_A0_ANGLE(") == sum(1 for m in ms if m["axis"] == 0),
           f"{tag}: cantools decode found {dec.count('GONIO_A0_ANGLE(')} GONIO_A0_ANGLE frames")
+
+
+def run(helper, dbc_path, extended, workdir):
+    log = os.path.join(workdir, "ext.log" if extended else "std.log")
+    args = [helper, log] + (["--extended"] if extended else [])
+    out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+    rows = [json.loads(l) for l in out.splitlines()]
+    ms = [r for r in rows if "command" not in r]
+    cmds = [r["command"] for r in rows if "command" in r]
+    db = cantools.database.load_file(dbc_path)  # strict: overlapping/oversized signals refused
+    lines = open(log).read().splitlines()
+    per = 3
+    check(len(lines) == per * len(ms) + len(cmds), f"{len(lines)} lines for {len(ms)} measurements")
+    check(len(cmds) > 0, "no command frames")
+    tag = "ext" if extended else "std"
+    check_measurements(db, tag, extended, ms, lines, per)
+    check_commands(db, tag, cmds, lines[per * len(ms):])
+    check_tools(tag, extended, log, lines, dbc_path, ms)
     return len(ms), len(lines), len(cmds)
 
 

@@ -59,6 +59,7 @@ TEST(CandumpLog, WritesEveryLineImmediately) {
   const CanEncoder enc(CanEncoderConfig{});
   Measurement m;
   m.valid = true;
+  m.rate_valid = true;  // a known standstill: rate 0, all-zero bytes
   m.status = kStatusOk;
   m.angle_deg = 1.5;
   for (const CanFrame& f : enc.encode(m)) EXPECT_EQ(w->write(f), WriteResult::kOk);

@@ -32,6 +32,7 @@ Measurement goodMeasurement() {
   m.t_result_mono_ns = 5'002'345'678;
   m.t_capture_wall_ns = 1'700'000'000'123'456'789;
   m.valid = true;
+  m.rate_valid = true;
   m.angle_deg = -12.34567;
   m.rate_deg_s = 3.1415;
   m.sigma_deg = 0.0021;
@@ -128,7 +129,7 @@ TEST(CanEncoder, OkNeedsValidAndNoFaultBit) {
   EXPECT_EQ(le(enc.encode(m)[0], 4, 2) & kStatusOk, 0u);
   for (std::uint16_t fault :
        {kStatusNoTarget, kStatusIneligible, kStatusCalibrationMissing, kStatusCameraFault,
-        kStatusStale, kStatusUncertain, kStatusDisabled}) {
+        kStatusStale, kStatusUncertain, kStatusDisabled, kStatusCalibrationMismatch}) {
     m = goodMeasurement();
     m.status = kStatusOk | fault;
     const std::uint64_t st = le(enc.encode(m)[0], 4, 2);
@@ -141,6 +142,41 @@ TEST(CanEncoder, OkNeedsValidAndNoFaultBit) {
   const CanFrames f = enc.encode(m);
   EXPECT_EQ(sle(f[0], 0, 4), 100000);
   EXPECT_EQ(le(f[0], 4, 2), kStatusStale);
+}
+
+// The filter's rate before it has converged (start, reload, jump) goes out as
+// "Invalid", even next to an ok angle; so does the rate of any angle not ok.
+TEST(CanEncoder, RateIsInvalidUnlessKnownAndTheAngleOk) {
+  const CanEncoder enc(CanEncoderConfig{});
+  Measurement m = goodMeasurement();
+  m.rate_valid = false;
+  m.rate_deg_s = 0.0;  // the placeholder of a filter without a rate
+  CanFrames f = enc.encode(m);
+  EXPECT_EQ(le(f[0], 4, 2), kStatusOk) << "the angle itself is fine";
+  EXPECT_EQ(sle(f[1], 0, 3), kRateInvalidRaw);
+  EXPECT_EQ(le(f[1], 3, 2), 21u) << "sigma and latency still go out";
+
+  for (auto spoil : {+[](Measurement& x) { x.valid = false; },
+                     +[](Measurement& x) { x.status = kStatusOk | kStatusStale; },
+                     +[](Measurement& x) { x.status = kStatusOk | kStatusCalibrationMismatch; },
+                     +[](Measurement& x) { x.angle_deg = std::nan(""); }}) {
+    m = goodMeasurement();
+    spoil(m);
+    f = enc.encode(m);
+    EXPECT_EQ(le(f[0], 4, 2) & kStatusOk, 0u);
+    EXPECT_EQ(sle(f[1], 0, 3), kRateInvalidRaw);
+  }
+  m = goodMeasurement();
+  EXPECT_EQ(sle(enc.encode(m)[1], 0, 3), 3142) << "3.1415 deg/s, known: published";
+}
+
+// Status bit 8 (the moved-camera alarm) is bit 40: bit 0 of byte 5 (StatusExt).
+TEST(CanEncoder, CalibrationMismatchIsBit40) {
+  Measurement m = goodMeasurement();
+  m.status = kStatusOk | kStatusCalibrationMismatch;
+  const CanFrames f = CanEncoder(CanEncoderConfig{}).encode(m);
+  EXPECT_EQ(f[0].data[4], 0x00) << "Ok cleared, no other bit";
+  EXPECT_EQ(f[0].data[5], 0x01);
 }
 
 TEST(CanEncoder, CounterWrapsModulo256AndPointsSaturate) {

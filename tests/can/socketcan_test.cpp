@@ -133,6 +133,7 @@ Measurement sample(int i) {
   Measurement m;
   m.counter = static_cast<std::uint32_t>(i);
   m.valid = true;
+  m.rate_valid = true;
   m.status = kStatusOk;
   m.angle_deg = -30.0 + 1.2345 * i;
   m.rate_deg_s = 0.5 * i;

@@ -151,7 +151,7 @@ def read_session(path):
                 "t_arrival": int(r["t_arrival_mono_ns"]) * 1e-9, "sequence": int(r["sequence"]),
                 "valid": r["valid"] == "1", "angle": float(r["angle_deg"]), "rate": float(r["rate_deg_s"]),
                 "sigma": float(r["sigma_deg"]), "points": int(r["points"]), "status": int(r["status"]),
-                "truth": float(r["truth_angle_deg"]),
+                "truth": float(r["truth_angle_deg"]), "rate_valid": r.get("rate_valid") == "1",
             })
     return rows
 

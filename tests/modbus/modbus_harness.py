@@ -24,11 +24,12 @@ STRIDE = 64
 ANGLE_F32, ANGLE_MILLI_I32, RATE_F32, SIGMA_F32 = 0, 2, 4, 6
 STATUS, POINTS, COUNTER_U32, SEQUENCE_U64 = 8, 9, 10, 12
 AGE_MS_U32, STALE, VALID, CAPTURE_WALL_US_U64 = 16, 18, 19, 20
-AXIS, STALE_TIMEOUT_MS, COMMANDS_ACCEPTED = 24, 25, 26
+AXIS, STALE_TIMEOUT_MS, COMMANDS_ACCEPTED, RATE_VALID = 24, 25, 26, 27
 TARE_COMMAND, DIRECTION, TARE_OFFSET_F32, ENABLE = 32, 33, 34, 36
 USED = 37
 
 STATUS_OK, STATUS_NO_TARGET, STATUS_CAMERA_FAULT, STATUS_STALE = 1, 2, 16, 32
+STATUS_CALIBRATION_MISMATCH = 0x100
 
 
 def skip(reason):
@@ -124,9 +125,9 @@ class TestServer:
             raise RuntimeError("%s -> %s" % (line, reply))
         return reply
 
-    def update(self, axis, seq, counter, angle, rate, sigma, points, status, valid=1):
-        self.send("update %d %d %d %.17g %.17g %.17g %d %d %d" %
-                  (axis, seq, counter, angle, rate, sigma, points, status, valid))
+    def update(self, axis, seq, counter, angle, rate, sigma, points, status, valid=1, rate_valid=1):
+        self.send("update %d %d %d %.17g %.17g %.17g %d %d %d %d" %
+                  (axis, seq, counter, angle, rate, sigma, points, status, valid, rate_valid))
 
     def command(self, timeout=3.0):
         """Next 'command AXIS KIND VALUE' the server got from a client, as a tuple."""

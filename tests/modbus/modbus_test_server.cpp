@@ -4,7 +4,7 @@
 // every command a client writes.
 //
 // stdin, one per line:
-//   update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID   -> "ok"
+//   update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID RATE_VALID   -> "ok"
 //   settings AXIS OFFSET DIRECTION ENABLED                         -> "ok"
 //   stats     -> "stats accepted=.. refused=.. dropped=.. requests=.. exceptions=.. commands=.."
 //   quit (or end of input)
@@ -96,6 +96,7 @@ int main(int argc, char** argv) {
           m.sigma_deg = 0.002;
           m.points = 48;
           m.valid = true;
+          m.rate_valid = true;
           m.status = gonio::bus::kStatusOk;
           server.update(m);
         }
@@ -127,14 +128,15 @@ int main(int argc, char** argv) {
       line >> verb;
       if (verb == "update") {
         gonio::bus::Measurement m;
-        int valid = 0;
+        int valid = 0, rate_valid = 0;
         line >> m.axis >> m.sequence >> m.counter >> m.angle_deg >> m.rate_deg_s >> m.sigma_deg >>
-            m.points >> m.status >> valid;
+            m.points >> m.status >> valid >> rate_valid;
         m.valid = valid != 0;
+        m.rate_valid = rate_valid != 0;
         m.t_capture_mono_ns = nowNs(CLOCK_MONOTONIC);
         m.t_capture_wall_ns = nowNs(CLOCK_REALTIME);
         m.t_result_mono_ns = m.t_capture_mono_ns;
-        if (!line) std::printf("error: update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID\n");
+        if (!line) std::printf("error: update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID RATE_VALID\n");
         else server.update(m), std::printf("ok\n");
       } else if (verb == "settings") {
         int axis = 0, enabled = 1;

@@ -54,6 +54,7 @@ gm::AxisSnapshot freshSnapshot(std::int64_t t_capture_ns) {
   a.m.points = 48;
   a.m.status = gonio::bus::kStatusOk;
   a.m.valid = true;
+  a.m.rate_valid = true;
   a.m.counter = 0xDEADBEEF;
   a.m.sequence = 0x100000002ull;
   a.m.t_capture_mono_ns = t_capture_ns;
@@ -77,12 +78,60 @@ TEST(ModbusBlock, FreshMeasurementEncodesEveryField) {
   EXPECT_EQ(gm::getU32(b + reg::kAgeMsU32, WordOrder::kHighFirst), 7u);
   EXPECT_EQ(b[reg::kStale], 0);
   EXPECT_EQ(b[reg::kValid], 1);
+  EXPECT_EQ(b[reg::kRateValid], 1);
   EXPECT_EQ(gm::getU64(b + reg::kCaptureWallUsU64, WordOrder::kHighFirst), 1700000000123456ull);
   EXPECT_EQ(b[reg::kAxis], 3);
   EXPECT_EQ(b[reg::kStaleTimeoutMs], 200);
   EXPECT_EQ(b[reg::kDirection], 1);
   EXPECT_EQ(b[reg::kEnable], 1);
+  for (int i = reg::kRateValid + 1; i < reg::kTareCommand; ++i) EXPECT_EQ(b[i], 0) << i;
   for (int i = reg::kUsed; i < reg::kStride; ++i) EXPECT_EQ(b[i], 0) << i;
+}
+
+// The rate of a filter that has not converged (start, reload, jump) goes out
+// as NaN with rate_valid 0, even next to an ok angle; so does every rate of
+// an angle that is not ok (stale, a fault, not valid).
+TEST(ModbusBlock, UnknownRateIsNanWithItsFlagCleared) {
+  auto a = freshSnapshot(1000);
+  a.m.rate_valid = false;
+  a.m.rate_deg_s = 0.0;  // the filter's placeholder: must not read as a standstill
+  std::uint16_t b[reg::kStride];
+  gm::encodeAxisBlock(a, 0, 1000, 200, WordOrder::kHighFirst, b);
+  EXPECT_EQ(b[reg::kValid], 1) << "the angle itself is fine";
+  EXPECT_EQ(b[reg::kRateValid], 0);
+  EXPECT_TRUE(std::isnan(gm::getF32(b + reg::kRateF32, WordOrder::kHighFirst)));
+  EXPECT_EQ(b[reg::kRateF32], 0x7FC0) << "the quiet NaN 0x7FC00000, high word first";
+
+  a = freshSnapshot(1000);
+  gm::encodeAxisBlock(a, 0, 1000 + 201000000, 200, WordOrder::kLowFirst, b);  // stale at read time
+  EXPECT_EQ(b[reg::kRateValid], 0);
+  EXPECT_TRUE(std::isnan(gm::getF32(b + reg::kRateF32, WordOrder::kLowFirst)));
+  a.m.valid = false;
+  gm::encodeAxisBlock(a, 0, 1000, 200, WordOrder::kHighFirst, b);
+  EXPECT_EQ(b[reg::kRateValid], 0);
+  a = freshSnapshot(1000);
+  a.m.rate_deg_s = std::nan("");
+  gm::encodeAxisBlock(a, 0, 1000, 200, WordOrder::kHighFirst, b);
+  EXPECT_EQ(b[reg::kRateValid], 0);
+}
+
+// Ok never goes out with a fault bit, the moved-camera alarm included, and
+// the bit itself reaches the status register.
+TEST(ModbusBlock, FaultBitsClearOkCalibrationMismatchIncluded) {
+  using namespace gonio::bus;
+  for (std::uint16_t fault : {kStatusNoTarget, kStatusIneligible, kStatusCalibrationMissing,
+                              kStatusCameraFault, kStatusUncertain, kStatusDisabled,
+                              kStatusCalibrationMismatch}) {
+    auto a = freshSnapshot(1000);
+    a.m.status = kStatusOk | fault;
+    std::uint16_t b[reg::kStride];
+    gm::encodeAxisBlock(a, 0, 1000, 200, WordOrder::kHighFirst, b);
+    EXPECT_EQ(b[reg::kStatus], fault) << "fault " << fault;
+    EXPECT_EQ(b[reg::kValid], 0) << "fault " << fault;
+    EXPECT_EQ(b[reg::kRateValid], 0) << "fault " << fault;
+  }
+  EXPECT_EQ(kStatusCalibrationMismatch, 0x100);
+  EXPECT_NE(kStatusFaultBits & kStatusCalibrationMismatch, 0);
 }
 
 TEST(ModbusBlock, OldMeasurementIsStaleAndNotOk) {

@@ -49,6 +49,7 @@ gonio::bus::Measurement sample(int axis, std::uint32_t k) {
   m.t_capture_wall_ns = 1765000000000000000 + k;
   m.t_result_mono_ns = m.t_capture_mono_ns;
   m.valid = true;
+  m.rate_valid = true;
   m.angle_deg = 10.0 * std::sin(0.01 * k) + axis;
   m.rate_deg_s = 0.1 * std::cos(0.01 * k);
   m.sigma_deg = 0.003;

@@ -62,6 +62,22 @@ def test_mbpoll_writes_tare_and_direction():
         assert int(v[DIRECTION]) in (-1, 65535), out
 
 
+def test_mbpoll_reads_an_unknown_rate_and_the_mismatch_bit():
+    with serve("ABCD") as srv:
+        srv.update(0, 100, 4000000002, ANGLE, 0.0, SIGMA, 48, STATUS_OK, 1, 0)  # rate not known
+        _, v, out = mbpoll(srv.port, "-t", "3:float", "-B", "-r", ANGLE_F32, "-c", 3, "127.0.0.1")
+        assert float(v[ANGLE_F32]) == ANGLE, out
+        assert v[RATE_F32].lower() in ("nan", "-nan"), out
+        _, v, out = mbpoll(srv.port, "-t", "3", "-r", VALID, "-c", 1, "127.0.0.1")
+        assert int(v[VALID]) == 1, out
+        _, v, out = mbpoll(srv.port, "-t", "3", "-r", RATE_VALID, "-c", 1, "127.0.0.1")
+        assert int(v[RATE_VALID]) == 0, out
+        srv.update(0, 101, 4000000003, ANGLE, RATE, SIGMA, 48,
+                   STATUS_OK | STATUS_CALIBRATION_MISMATCH, 1, 1)
+        _, v, out = mbpoll(srv.port, "-t", "3", "-r", STATUS, "-c", 1, "127.0.0.1")
+        assert int(v[STATUS]) == STATUS_CALIBRATION_MISMATCH, out  # bit 8 set, ok cleared
+
+
 def test_mbpoll_beyond_the_map_reports_illegal_address():
     with serve("ABCD") as srv:
         rc, _, out = mbpoll(srv.port, "-t", "3", "-r", STRIDE, "127.0.0.1", check=False)

@@ -22,7 +22,7 @@ AXIS1 = dict(seq=7, counter=8, angle=179.999, rate=-0.5, sigma=0.25, points=12,
 
 def publish(srv, axis, m):
     srv.update(axis, m["seq"], m["counter"], m["angle"], m["rate"], m["sigma"], m["points"],
-               m["status"], m.get("valid", 1))
+               m["status"], m.get("valid", 1), m.get("rate_valid", 1))
 
 
 def client(srv):
@@ -40,7 +40,14 @@ def check_block(c, regs, m, axis, low_first):
     assert c.convert_from_registers(regs[ANGLE_MILLI_I32:ANGLE_MILLI_I32 + 2], DT.INT32,
                                     word_order=word_order) == round(m["angle"] * 1000)
     assert i32(regs, ANGLE_MILLI_I32, low_first) == round(m["angle"] * 1000)
-    assert f32(regs, RATE_F32, low_first) == as_f32(m["rate"])
+    ok = m.get("valid", 1) and m["status"] & STATUS_OK
+    rate = c.convert_from_registers(regs[RATE_F32:RATE_F32 + 2], DT.FLOAT32, word_order=word_order)
+    if ok and m.get("rate_valid", 1):
+        assert regs[RATE_VALID] == 1
+        assert rate == as_f32(m["rate"]) and f32(regs, RATE_F32, low_first) == as_f32(m["rate"])
+    else:  # no rate without an ok angle and a converged filter: NaN and the flag 0
+        assert regs[RATE_VALID] == 0, regs[RATE_VALID]
+        assert math.isnan(rate) and math.isnan(f32(regs, RATE_F32, low_first)), rate
     assert f32(regs, SIGMA_F32, low_first) == as_f32(m["sigma"])
     assert regs[POINTS] == m["points"]
     assert u32(regs, COUNTER_U32, low_first) == m["counter"]
@@ -122,6 +129,36 @@ def test_writes_arrive_as_commands_and_read_back():
             assert srv.commands.empty()
         finally:
             c.close()
+
+
+def test_unknown_rate_and_calibration_mismatch():
+    """A rate the filter does not know yet (start, reload, jump) reads NaN with
+    rate_valid 0 next to an ok angle; the moved-camera alarm (status bit 8)
+    reads back and clears ok. Both word orders, both register kinds."""
+    for word_order in ("ABCD", "CDAB"):
+        low_first = word_order == "CDAB"
+        with TestServer("--word-order", word_order) as srv:
+            c = client(srv)
+            try:
+                m = dict(AXIS0, rate=0.0, rate_valid=0)
+                publish(srv, 0, m)
+                for fc in (4, 3):
+                    regs = read_all(c, fc, 0, USED)
+                    assert regs[VALID] == 1 and regs[STATUS] == STATUS_OK, regs[STATUS]
+                    check_block(c, regs, m, 0, low_first)
+                m = dict(AXIS0, status=STATUS_OK | STATUS_CALIBRATION_MISMATCH)
+                publish(srv, 0, m)
+                for fc in (4, 3):
+                    regs = read_all(c, fc, 0, USED)
+                    assert regs[STATUS] == STATUS_CALIBRATION_MISMATCH, hex(regs[STATUS])
+                    assert regs[VALID] == 0 and regs[RATE_VALID] == 0
+                    assert math.isnan(f32(regs, RATE_F32, low_first))
+                publish(srv, 0, AXIS0)  # the alarm clears: ok and a rate again
+                regs = read_all(c, 4, 0, USED)
+                assert regs[STATUS] == STATUS_OK and regs[RATE_VALID] == 1
+                assert f32(regs, RATE_F32, low_first) == as_f32(AXIS0["rate"])
+            finally:
+                c.close()
 
 
 def test_nonexistent_register_is_an_exception_not_a_crash():

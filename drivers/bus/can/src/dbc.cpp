@@ -25,7 +25,8 @@ struct Signal {
 constexpr Signal kAngleSignals[] = {
     {"Angle", 0, 32, true, "0.0001", "-180", "180", "deg",
      "Rotation angle, tare and direction applied, in (-180, 180]. -2147483648 = invalid."},
-    {"Ok", 32, 1, false, "1", "0", "1", "", "1: Angle is a valid, fresh measurement."},
+    {"Ok", 32, 1, false, "1", "0", "1", "",
+     "1: Angle is a valid, fresh measurement; never set together with a fault bit."},
     {"NoTarget", 33, 1, false, "1", "0", "1", "", "No target or too few corners in the frame."},
     {"Ineligible", 34, 1, false, "1", "0", "1", "",
      "View too oblique to measure (Dong 2015 sec. 5.B.1)."},
@@ -35,14 +36,20 @@ constexpr Signal kAngleSignals[] = {
     {"Uncertain", 38, 1, false, "1", "0", "1", "",
      "Sigma, residual or ambiguity gate refused the angle."},
     {"Disabled", 39, 1, false, "1", "0", "1", "", "Measurement disabled by command."},
-    {"StatusExt", 40, 8, false, "1", "0", "255", "", "Status bits 8..15, reserved (0)."},
+    {"CalibrationMismatch", 40, 1, false, "1", "0", "1", "",
+     "The calibration no longer fits the images (camera moved, zoomed or rolled since "
+     "calibration): raised after a configured number of consecutive frames whose residuals "
+     "it cannot explain. Recalibrate the axis."},
+    {"StatusReserved", 41, 7, false, "1", "0", "127", "", "Status bits 9..15, reserved (0)."},
     {"Counter", 48, 8, false, "1", "0", "255", "",
      "Publish counter mod 256, equal in every frame of one publish."},
     {"Points", 56, 8, false, "1", "0", "255", "", "Target corners used, saturates at 255."},
 };
 constexpr Signal kRateSignals[] = {
     {"Rate", 0, 24, true, "0.001", "-8388.607", "8388.607", "deg/s",
-     "Filtered angular rate, saturates at +-8388.607. -8388608 = invalid."},
+     "Filtered angular rate, saturates at +-8388.607. -8388608 = invalid: the angle is not Ok "
+     "or the rate is not known yet (at start, after a reload or a jump, until the rate filter "
+     "has converged)."},
     {"Sigma", 24, 16, false, "0.0001", "0", "6.5535", "deg",
      "1-sigma of Angle. 65535 = 6.5535 deg or more, or unknown."},
     {"Latency", 40, 16, false, "0.01", "0", "655.35", "ms",

@@ -6,10 +6,6 @@
 namespace gonio::bus::can {
 namespace {
 
-constexpr std::uint16_t kFaultBits = kStatusNoTarget | kStatusIneligible |
-                                     kStatusCalibrationMissing | kStatusCameraFault | kStatusStale |
-                                     kStatusUncertain | kStatusDisabled;
-
 void putLe(CanFrame& f, int byte, int bytes, std::uint64_t value) {
   for (int i = 0; i < bytes; ++i) f.data[byte + i] = static_cast<std::uint8_t>(value >> (8 * i));
 }
@@ -93,9 +89,12 @@ CanFrames CanEncoder::encode(const Measurement& m) const {
   const auto counter = static_cast<std::uint8_t>(m.counter & 0xFF);
 
   std::uint16_t status = m.status;
-  const bool ok =
-      (status & kStatusOk) && m.valid && std::isfinite(m.angle_deg) && (status & kFaultBits) == 0;
+  const bool ok = (status & kStatusOk) && m.valid && std::isfinite(m.angle_deg) &&
+                  (status & kStatusFaultBits) == 0;
   status = ok ? (status | kStatusOk) : (status & ~std::uint16_t{kStatusOk});
+  // A rate goes out only with an ok angle and a converged filter: never the
+  // filter's placeholder 0 as a measured standstill.
+  const bool rate_ok = ok && m.rate_valid;
 
   CanFrame angle = makeFrame(frameId(m.axis, kAngleOffset), ext);
   putLe(angle, 0, 4, static_cast<std::uint32_t>(angleToRaw(m.angle_deg)));
@@ -106,7 +105,8 @@ CanFrames CanEncoder::encode(const Measurement& m) const {
 
   if (config_.send_rate_frame) {
     CanFrame rate = makeFrame(frameId(m.axis, kRateOffset), ext);
-    putLe(rate, 0, 3, static_cast<std::uint32_t>(rateToRaw(m.rate_deg_s)) & 0xFFFFFF);
+    const std::int32_t rate_raw = rate_ok ? rateToRaw(m.rate_deg_s) : kRateInvalidRaw;
+    putLe(rate, 0, 3, static_cast<std::uint32_t>(rate_raw) & 0xFFFFFF);
     putLe(rate, 3, 2, sigmaToRaw(m.sigma_deg));
     std::int64_t latency_ns = m.t_result_mono_ns - m.t_capture_mono_ns;
     std::int64_t latency_raw = latency_ns <= 0 ? 0 : (latency_ns + 5000) / 10000;

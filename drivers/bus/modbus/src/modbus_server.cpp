@@ -60,7 +60,7 @@ class AxisSlot {
     w_[5].store(std::bit_cast<std::uint64_t>(m.angle_deg), std::memory_order_relaxed);
     w_[6].store(std::bit_cast<std::uint64_t>(m.rate_deg_s), std::memory_order_relaxed);
     w_[7].store(std::bit_cast<std::uint64_t>(m.sigma_deg), std::memory_order_relaxed);
-    w_[8].store((m.valid ? 1u : 0u) | 2u, std::memory_order_relaxed);
+    w_[8].store((m.valid ? 1u : 0u) | 2u | (m.rate_valid ? 4u : 0u), std::memory_order_relaxed);
     w_[9].store(u(t_update), std::memory_order_relaxed);
     seq_.store(s + 2, std::memory_order_release);
   }
@@ -92,6 +92,7 @@ class AxisSlot {
     m.sigma_deg = std::bit_cast<double>(w[7]);
     m.valid = (w[8] & 1u) != 0;
     a->has_measurement = (w[8] & 2u) != 0;
+    m.rate_valid = (w[8] & 4u) != 0;
     a->t_update_mono_ns = static_cast<std::int64_t>(w[9]);
   }
 

@@ -5,6 +5,7 @@
 #include <climits>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace gonio::bus::modbus {
 
@@ -71,9 +72,14 @@ void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,
   const bool stale = !a.has_measurement || age > static_cast<std::uint32_t>(stale_timeout_ms) ||
                      (status & kStatusStale) != 0;
   if (stale) status = static_cast<std::uint16_t>((status | kStatusStale) & ~kStatusOk);
-  // Never published as ok without the flag the daemon set on a valid angle.
-  if (!m.valid) status = static_cast<std::uint16_t>(status & ~kStatusOk);
+  // Never published as ok without the flag the daemon set on a valid angle,
+  // nor together with a fault bit (the same rule as on CAN).
+  if (!m.valid || (status & kStatusFaultBits) != 0)
+    status = static_cast<std::uint16_t>(status & ~kStatusOk);
   const bool ok = (status & kStatusOk) != 0;
+  // A PLC reads the flag; a client that ignores it gets NaN, which compares
+  // unequal to everything and so never passes for a standstill.
+  const bool rate_ok = ok && m.rate_valid && std::isfinite(m.rate_deg_s);
 
   putF32(block + reg::kAngleF32, static_cast<float>(m.angle_deg), order);
   std::int32_t milli = kNoMilliAngle;
@@ -85,7 +91,9 @@ void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,
                                    : static_cast<std::int32_t>(x);
   }
   putU32(block + reg::kAngleMilliI32, static_cast<std::uint32_t>(milli), order);
-  putF32(block + reg::kRateF32, static_cast<float>(m.rate_deg_s), order);
+  putF32(block + reg::kRateF32,
+         rate_ok ? static_cast<float>(m.rate_deg_s) : std::numeric_limits<float>::quiet_NaN(),
+         order);
   putF32(block + reg::kSigmaF32, static_cast<float>(m.sigma_deg), order);
   block[reg::kStatus] = status;
   block[reg::kPoints] = m.points;
@@ -99,6 +107,7 @@ void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,
   block[reg::kAxis] = static_cast<std::uint16_t>(axis);
   block[reg::kStaleTimeoutMs] = static_cast<std::uint16_t>(std::clamp(stale_timeout_ms, 0, 65535));
   block[reg::kCommandsAccepted] = a.commands_accepted;
+  block[reg::kRateValid] = rate_ok ? 1 : 0;
   block[reg::kTareCommand] = 0;
   block[reg::kDirection] =
       static_cast<std::uint16_t>(static_cast<std::int16_t>(a.settings.direction));

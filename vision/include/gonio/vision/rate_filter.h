@@ -26,7 +26,8 @@ struct RateFilterOptions {
   double jump_rad = 0.035;          // 2 deg
   // The rate is known (converged()) once this many measurements went in
   // since the (re)start and its 1-sigma is at most max_rate_sigma_rad_s. Two
-  // measurements give a rate, a third keeps one odd frame from making it.
+  // measurements give a rate; the third is the first one checked against a
+  // prediction (the jump gate), so a jump between the first two cannot make it.
   // The settled rate sigma grows with accel_noise (about 0.1-0.4 deg/s at
   // 1 deg/s^2, 0.2-0.8 at 2.9, 0.6-1.8 at 10, for 15-500 fps and answer
   // sigmas of 0.002-0.05 deg): raise the threshold with accel_noise.

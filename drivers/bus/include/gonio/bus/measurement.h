@@ -10,7 +10,8 @@
 namespace gonio::bus {
 
 // Status bits, the same on every bus (config/gonio.dbc, config/modbus-map.md).
-// kOk is set only when angle_deg is a valid, fresh measurement.
+// kOk is set only when angle_deg is a valid, fresh measurement; no bus
+// publishes it together with a fault bit (kStatusFaultBits).
 enum StatusBit : std::uint16_t {
   kStatusOk = 1u << 0,                  // angle valid and fresh
   kStatusNoTarget = 1u << 1,            // no board / too few corners in the frame
@@ -20,7 +21,16 @@ enum StatusBit : std::uint16_t {
   kStatusStale = 1u << 5,               // no fresh measurement within the stale timeout
   kStatusUncertain = 1u << 6,           // sigma, residual or ambiguity gate refused the angle
   kStatusDisabled = 1u << 7,            // measurement disabled by command
+  // The calibration no longer fits the images: camera moved, zoomed or rolled
+  // since calibration. An alarm goniod raises after a configurable number of
+  // consecutive frames whose residuals the calibration cannot explain.
+  kStatusCalibrationMismatch = 1u << 8,
 };
+
+// Every bit that makes the angle untrustworthy: Ok never goes out with one.
+inline constexpr std::uint16_t kStatusFaultBits =
+    kStatusNoTarget | kStatusIneligible | kStatusCalibrationMissing | kStatusCameraFault |
+    kStatusStale | kStatusUncertain | kStatusDisabled | kStatusCalibrationMismatch;
 
 struct Measurement {
   int axis = 0;                  // index of the axis in the config (0-based)
@@ -30,9 +40,13 @@ struct Measurement {
   std::int64_t t_capture_wall_ns = 0;  // CLOCK_REALTIME at frame capture
   std::int64_t t_arrival_mono_ns = 0;  // CLOCK_MONOTONIC when goniod received the frame from the camera
   std::int64_t t_result_mono_ns = 0;   // CLOCK_MONOTONIC when the result was ready
-  bool valid = false;            // angle_deg/rate_deg_s meaningful (== status & kStatusOk)
+  bool valid = false;            // angle_deg meaningful (== status & kStatusOk)
+  // rate_deg_s is a known rate (the rate filter has converged: not at start,
+  // after a reload or after a jump). Published only together with valid;
+  // otherwise the buses send their "rate invalid" value.
+  bool rate_valid = false;
   double angle_deg = 0;          // tare and direction applied, (-180, 180]
-  double rate_deg_s = 0;         // filtered angular rate
+  double rate_deg_s = 0;         // filtered angular rate (see rate_valid)
   double sigma_deg = 0;          // 1-sigma of angle_deg
   std::uint16_t points = 0;      // corners used
   std::uint16_t status = 0;      // StatusBit mask

@@ -10,12 +10,17 @@
 //    bits  0..31  Angle       int32   0.0001 deg, (-180, 180]; INT32_MIN = invalid (NaN/inf)
 //    bits 32..39  status bits Ok, NoTarget, Ineligible, CalibrationMissing, CameraFault,
 //                             Stale, Uncertain, Disabled (measurement.h StatusBit 0..7)
-//    bits 40..47  StatusExt   uint8   status bits 8..15 (reserved, 0 today)
+//    bit  40      CalibrationMismatch  status bit 8: the calibration no longer fits the
+//                             images (camera moved, zoomed or rolled since calibration)
+//    bits 41..47  StatusReserved  status bits 9..15 (reserved, 0)
 //    bits 48..55  Counter     uint8   Measurement::counter mod 256 (same in all frames of one
 //                                     publish)
 //    bits 56..63  Points      uint8   corners used, saturates at 255
 //  offset 1  RATE   (DLC 8, optional: send_rate_frame)
-//    bits  0..23  Rate        int24   0.001 deg/s, saturates at +-8388.607; -8388608 = invalid
+//    bits  0..23  Rate        int24   0.001 deg/s, saturates at +-8388.607; -8388608 = invalid:
+//                                     not finite, the angle not Ok, or the rate not known
+//                                     (Measurement::rate_valid: at start, after a reload
+//                                     or a jump, until the rate filter has converged)
 //    bits 24..39  Sigma       uint16  0.0001 deg, 65535 = >= 6.5535 deg or unknown
 //    bits 40..55  Latency     uint16  0.01 ms, capture -> result ready, saturates at 655.35 ms
 //    bits 56..63  Counter     uint8
@@ -30,8 +35,8 @@
 //                                     shall read (DLC 2: 0); bytes 6..7 must be 0
 //
 // Ok is published only when the measurement says ok, the angle is finite and
-// no fault bit (NoTarget .. Disabled) is set: an old or NaN angle never goes
-// out as ok.
+// no fault bit (kStatusFaultBits: NoTarget .. Disabled, CalibrationMismatch)
+// is set: an old or NaN angle never goes out as ok.
 #pragma once
 
 #include <cstdint>

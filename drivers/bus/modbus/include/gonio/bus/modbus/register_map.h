@@ -29,7 +29,7 @@ namespace reg {
 inline constexpr int kStride = 64;           // registers per axis block
 inline constexpr int kAngleF32 = 0;          // 2, float32, deg
 inline constexpr int kAngleMilliI32 = 2;     // 2, int32, 0.001 deg (INT32_MIN: no value)
-inline constexpr int kRateF32 = 4;           // 2, float32, deg/s
+inline constexpr int kRateF32 = 4;           // 2, float32, deg/s (NaN unless kRateValid)
 inline constexpr int kSigmaF32 = 6;          // 2, float32, deg
 inline constexpr int kStatus = 8;            // 1, u16, StatusBit mask (stale added at read time)
 inline constexpr int kPoints = 9;            // 1, u16, corners used
@@ -42,7 +42,8 @@ inline constexpr int kCaptureWallUsU64 = 20;  // 4, u64, capture CLOCK_REALTIME,
 inline constexpr int kAxis = 24;             // 1, u16, axis index (= block number)
 inline constexpr int kStaleTimeoutMs = 25;   // 1, u16, the server's stale timeout
 inline constexpr int kCommandsAccepted = 26;  // 1, u16, accepted writes to this block (wraps)
-// 27..31 reserved (read 0)
+inline constexpr int kRateValid = 27;        // 1, u16, 1 = rate known and the angle ok
+// 28..31 reserved (read 0)
 inline constexpr int kTareCommand = 32;      // 1, u16, write 1 = zero here (reads 0)
 inline constexpr int kDirection = 33;        // 1, int16, +1 / -1
 inline constexpr int kTareOffsetF32 = 34;    // 2, float32, deg: the zero offset in effect
@@ -101,7 +102,9 @@ std::uint64_t getU64(const std::uint16_t* in, WordOrder order);
 std::uint32_t ageMs(const AxisSnapshot& a, std::int64_t now_mono_ns);
 
 // Fills block[0 .. reg::kStride) for one axis at read time. A measurement
-// older than stale_timeout_ms (or none) gets kStatusStale and loses kStatusOk.
+// older than stale_timeout_ms (or none) gets kStatusStale and loses kStatusOk;
+// so does one with a fault bit or without valid. The rate is NaN and
+// kRateValid 0 unless the angle is ok and m.rate_valid.
 void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,
                      int stale_timeout_ms, WordOrder order, std::uint16_t* block);
 
