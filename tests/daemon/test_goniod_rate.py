@@ -151,8 +151,7 @@ def expected_unknown(n_ok, found):
     return want
 
 
-def check_session(ok_rows, found):
-    want = expected_unknown(len(ok_rows), found)
+def check_session(ok_rows, found, want):
     for k, (r, w) in enumerate(zip(ok_rows, want)):
         if w is None:
             continue
@@ -162,12 +161,13 @@ def check_session(ok_rows, found):
                  f"events {found}")
         if r["rate_valid"] and abs(r["rate"]) > 0.5:
             fail(f"ok answer {k} on a hold has a rate of {r['rate']} deg/s")
-    if len(found["jump"]) < 2:
-        fail(f"only {len(found['jump'])} jumps in the run")
-    checked = sum(1 for w in want if w)
-    if checked < 2 * (1 + len(found["jump"])):
-        fail(f"only {checked} answers checked for an unknown rate: events {found}")
-    return checked
+    # Events checked in full (not within the settling of another: the start may
+    # meet a jump): the reload and at least two of the start and the jumps.
+    full = {kind: sum(1 for k in ks if all(want[j] for j in range(k, k + UNKNOWN_AFTER_EVENT)))
+            for kind, ks in found.items()}
+    if full["reload"] != 1 or full["start"] + full["jump"] < 2:
+        fail(f"too few events checked in full: {full} of {found}")
+    return sum(1 for w in want if w)
 
 
 def check_can(tmp, rows):
@@ -198,7 +198,7 @@ def check_can(tmp, rows):
     return unknown_seen
 
 
-def check_modbus(samples, rows, ok_rows, found):
+def check_modbus(samples, rows, ok_rows, found, want):
     by_counter = {}
     for r in rows:  # a stale re-announcement repeats the counter of the answer it follows
         by_counter.setdefault(r["counter"], r)
@@ -221,11 +221,14 @@ def check_modbus(samples, rows, ok_rows, found):
             seen_unknown.add(s["counter"])
     if known < 20:
         fail(f"only {known} Modbus reads of a known rate out of {len(samples)}")
-    # Each event's unknown answers were seen on Modbus next to a valid angle.
+    # Each event's unknown answers were seen on Modbus next to a valid angle
+    # (those checked in full: see check_session).
     for kind, ks in found.items():
         for k in ks:
-            span = {ok_rows[j]["counter"] for j in range(k, min(k + UNKNOWN_AFTER_EVENT, len(ok_rows)))}
-            if not span & seen_unknown:
+            span = range(k, min(k + UNKNOWN_AFTER_EVENT, len(ok_rows)))
+            if not all(want[j] for j in span):
+                continue
+            if not {ok_rows[j]["counter"] for j in span} & seen_unknown:
                 fail(f"Modbus never showed the unknown rate after the {kind} at ok answer {k}")
     return len(seen_unknown)
 
@@ -239,9 +242,10 @@ def main():
     if len(ok_rows) < 3 * FPS:
         fail(f"only {len(ok_rows)} ok answers in {len(rows)} rows")
     found = events(rows, ok_rows, t_hup)
-    checked = check_session(ok_rows, found)
+    want = expected_unknown(len(ok_rows), found)
+    checked = check_session(ok_rows, found, want)
     can_unknown = check_can(tmp, rows)
-    mb_unknown = check_modbus(samples, rows, ok_rows, found)
+    mb_unknown = check_modbus(samples, rows, ok_rows, found, want)
     print(f"ok: {len(ok_rows)} ok answers of {len(rows)}; events {found}; {checked} answers with "
           f"an unknown rate as expected, {can_unknown} of them 'Invalid' on CAN next to Ok, "
           f"{mb_unknown} seen on Modbus as rate_valid 0 / NaN; {len(samples)} Modbus reads")
