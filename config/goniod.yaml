@@ -51,6 +51,9 @@ axes:
       mismatch_p: 1.0e-6                          # its false-alarm probability per frame
     rate:
       accel_noise_deg_s2: 1.0                     # Kalman process noise: lower = smoother rate, more lag
+      min_updates: 3                              # the rate is invalid until this many answers since a
+      max_rate_sigma_deg_s: 1.0                   # (re)start and its 1-sigma is at most this; raise it
+                                                  # with accel_noise_deg_s2 (10 needs about 2)
     detector:
       min_spacing_px: 6
 

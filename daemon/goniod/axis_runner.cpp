@@ -201,7 +201,8 @@ void AxisRunner::measureFrame(MeasureState* st, const camera::Frame& f, bus::Mea
   m->valid = !st->alarm.raised();
   m->angle_deg = vision::wrapAngle(dir * (raw_deg - tare_deg_.load()) * kDeg) / kDeg;
   if (m->angle_deg == -180.0) m->angle_deg = 180.0;
-  m->rate_deg_s = st->filter.initialised() ? dir * st->filter.rate() / kDeg : 0.0;
+  m->rate_valid = m->valid && st->filter.converged();  // not at start, after a reload or a jump
+  m->rate_deg_s = m->rate_valid ? dir * st->filter.rate() / kDeg : 0.0;
   m->sigma_deg = r.sigma_rad / kDeg;
   ++ok_;
   if (out.tracked) ++tracked_;

@@ -241,6 +241,10 @@ app::Result<DaemonConfig> loadConfig(const std::string& path) {
           double accel_deg = a.rate.accel_noise_rad_s2 * 180 / M_PI;
           r.get("accel_noise_deg_s2", &accel_deg);
           a.rate.accel_noise_rad_s2 = accel_deg * M_PI / 180;
+          r.get("min_updates", &a.rate.min_updates);
+          double max_sigma_deg = a.rate.max_rate_sigma_rad_s * 180 / M_PI;
+          r.get("max_rate_sigma_deg_s", &max_sigma_deg);
+          a.rate.max_rate_sigma_rad_s = max_sigma_deg * M_PI / 180;
           if (const std::string why = a.rate.validate(); !why.empty()) r.fail("", why);
         }
         {
