@@ -74,23 +74,20 @@ TEST(FrameMeasurer, AFewCornersAreTooFewPoints) {
   EXPECT_EQ(fm.measurePoints(uv).status, AngleStatus::kTooFewPoints);
 }
 
-TEST(FrameMeasurer, LargeResidualsAreResidual) {
-  // 1.5 px noise per coordinate against a calibration that saw 0.02 px and a
-  // 1.5 px RMS limit: refused as residual (not as a calibration misfit, which
-  // is for residuals under the RMS limit).
+TEST(FrameMeasurer, AFitTheNoiseExplainsButLooserThanTheLimitIsResidual) {
+  // A calibration that saw 1 px corners, a 0.5 px residual limit: frames at
+  // that noise fit the calibration (no misfit) but are refused as residual.
   auto s = gonio::test::inPlaneScene();
-  s.truth.rms_px = 0.03;
+  s.truth.rms_px = std::sqrt(2.0) * 1.0;
   AngleEstimatorOptions eo;
-  eo.outlier_px = 8;  // keep the noisy points in the fit
+  eo.max_rms_px = 0.5;
+  eo.outlier_px = 6;  // keep the noisy points in the fit
   const FrameMeasurer fm(s.truth, {eo, {}, false});
   std::mt19937_64 rng(3);
-  int residual = 0;
   for (int k = 0; k < 10; ++k) {
-    const AngleResult r = fm.measurePoints(noisyPoints(s.truth, 20 + 10 * k, 1.5, rng));
-    EXPECT_FALSE(r.ok());
-    residual += r.status == AngleStatus::kResidual;
+    const AngleResult r = fm.measurePoints(noisyPoints(s.truth, 20 + 10 * k, 1.0, rng));
+    EXPECT_EQ(r.status, AngleStatus::kResidual) << k << ": " << angleStatusName(r.status);
   }
-  EXPECT_GE(residual, 8);
 }
 
 TEST(FrameMeasurer, SigmaAboveTheLimitIsUncertain) {

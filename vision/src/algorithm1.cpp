@@ -36,7 +36,7 @@ void sortHypotheses(std::vector<AngleResult>* h) {
 // The statuses for which a wider tau_m may find a better matching.
 bool widerMayHelp(AngleStatus s) {
   return s == AngleStatus::kTooFewPoints || s == AngleStatus::kInconsistent ||
-         s == AngleStatus::kResidual;
+         s == AngleStatus::kResidual || s == AngleStatus::kCalibrationMismatch;
 }
 
 }  // namespace

@@ -299,8 +299,12 @@ AngleResult AngleEstimator::gate(AngleEvidence e, const std::vector<Eigen::Vecto
   r.d_ratio = gridRatio(r, uv);  // Dong 2015, sec. 5.B.1
   if (options_.eligibility_ratio > 0 && r.d_ratio > options_.eligibility_ratio)
     return refuse(AngleStatus::kIneligible);
-  if (r.rms_px > options_.max_rms_px) return refuse(AngleStatus::kResidual);
+  // Residuals the calibration's own corner noise cannot explain: whatever
+  // their size, the calibration no longer fits (a moved camera gives 0.3-3 px).
   if (r.rms_px > fitLimitPx(r.points)) return refuse(AngleStatus::kCalibrationMismatch);
+  // A fit the calibration's noise explains, but too loose to trust (only
+  // where the calibration itself was noisier than max_rms_px).
+  if (r.rms_px > options_.max_rms_px) return refuse(AngleStatus::kResidual);
   if (!(r.sigma_rad <= options_.max_sigma_deg * kDeg)) return refuse(AngleStatus::kUncertain);
   return refuse(AngleStatus::kOk);
 }

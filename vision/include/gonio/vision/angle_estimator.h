@@ -17,7 +17,7 @@ enum class AngleStatus {
   kOk,
   kTooFewPoints,   // fewer matched points than min_points
   kAmbiguous,      // two histogram peaks of similar height, far apart
-  kResidual,       // residual RMS above max_rms_px
+  kResidual,       // residual RMS above max_rms_px (and within what the calibration explains)
   kUncertain,      // sigma_theta above max_sigma_deg
   kIneligible,     // oblique view: d_max > eligibility_ratio * d_min (Dong sec. 5.B.1)
   kNoTarget,       // no image points at all: no board in the frame
@@ -90,7 +90,7 @@ class AngleEstimator {
   AngleResult refine(const std::vector<Eigen::Vector2d>& uv, const std::vector<int>& ids,
                      double theta0_rad) const;
   // The one gate, every check, most fundamental first: points, ambiguity,
-  // consistency, eligibility, residual, calibration fit, sigma. Sets status
+  // consistency, eligibility, calibration fit, residual, sigma. Sets status
   // and d_ratio of e.best (whose match indexes uv) and returns it.
   AngleResult gate(AngleEvidence e, const std::vector<Eigen::Vector2d>& uv) const;
   // The largest residual RMS (per point, px) of `points` matched points that

@@ -1,0 +1,63 @@
+// `gonio measure` with a camera that moved after calibration: the images of a
+// simulated scene measured with the scene's own calibration whose principal
+// point is off by 2 px (the image has moved by 2 px since). Every frame is
+// calibration_mismatch, none ok, and one warning line says the calibration no
+// longer fits. The same images with the true calibration: all ok, no warning.
+#pragma GCC diagnostic ignored "-Wrestrict"  // GCC bug 105329, as in contract_test.cpp
+
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include "cli_util.h"
+#include "gonio/app/csv_files.h"
+
+namespace gonio::app {
+namespace {
+
+using test::TempDir;
+
+#define ASSERT_RUN_OK(r) ASSERT_EQ((r).code, 0) << test::describe(r)
+
+// `src` with the camera matrix's cx moved by `shift_px`.
+void writeShiftedCalibration(const std::string& src, const std::string& dst, double shift_px) {
+  const std::string text = test::slurp(src);
+  const std::regex data(R"((camera_matrix:[\s\S]*?data:\s*\[\s*)([^,]+),\s*([^,]+),\s*([^,]+),)");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, data)) << src;
+  const double cx = std::stod(m[4].str()) + shift_px;
+  const std::string replaced = m[1].str() + m[2].str() + ", " + m[3].str() + ", " +
+                               std::to_string(cx) + ",";
+  test::spit(dst, m.prefix().str() + replaced + m.suffix().str());
+}
+
+TEST(MovedCamera, EveryFrameIsCalibrationMismatchWithOneWarning) {
+  TempDir d;
+  ASSERT_RUN_OK(test::runGonio(d, {"simulate", "--out", "sim", "--placement", "oblique",
+                                   "--frames", "8", "--calibration-frames", "3", "--seed", "3",
+                                   "--quiet"}));
+  writeShiftedCalibration(d / "sim/truth_axis.yaml", d / "moved.yaml", 2.0);
+  const auto moved = test::runGonio(d, {"measure", "--calibration", "moved.yaml", "--images",
+                                        "sim/test", "--out", "moved.csv", "--quiet"});
+  ASSERT_RUN_OK(moved);
+  auto rows = readAnglesCsv(d / "moved.csv");
+  ASSERT_TRUE(rows.ok()) << rows.error();
+  ASSERT_EQ(rows->size(), 8u);
+  for (const auto& r : rows.value()) {
+    EXPECT_EQ(r.status, "calibration_mismatch") << r.frame;
+    EXPECT_FALSE(r.angle_deg.has_value()) << r.frame;
+  }
+  EXPECT_CONTAINS(moved.err, "gonio: warning: the calibration no longer fits the images: 8 of 8");
+  EXPECT_CONTAINS(moved.err, "goniod's alarm from t004");  // the 5th consecutive misfit
+
+  const auto truth = test::runGonio(d, {"measure", "--calibration", "sim/truth_axis.yaml",
+                                        "--images", "sim/test", "--out", "truth.csv", "--quiet"});
+  ASSERT_RUN_OK(truth);
+  EXPECT_EQ(truth.err.find("warning"), std::string::npos) << truth.err;
+  rows = readAnglesCsv(d / "truth.csv");
+  ASSERT_TRUE(rows.ok()) << rows.error();
+  for (const auto& r : rows.value()) EXPECT_EQ(r.status, "ok") << r.frame;
+}
+
+}  // namespace
+}  // namespace gonio::app
