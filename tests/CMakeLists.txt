@@ -29,7 +29,7 @@ foreach(src ${GONIO_CLI_TESTS})
 endforeach()
 
 # Driver and daemon tests: each area owns its CMakeLists.txt.
-foreach(sub camera can modbus daemon)
+foreach(sub camera can modbus daemon adversarial)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()
