@@ -136,7 +136,7 @@ Scene specular(const Rig& rig, const Options& o) {
 
 // A hand: palm and four fingers, in pixels, centred at c, for a board of image size b.
 std::vector<gonio::vision::Occluder> hand(const Eigen::Vector2d& c, const cv::Rect2d& b) {
-  const double w = 0.45 * b.width + 30, h = 0.3 * b.height + 30;
+  const double w = 1.1 * b.width, h = 0.55 * b.height;
   std::vector<gonio::vision::Occluder> parts(5);
   const double px[8] = {-0.5, -0.3, 0.3, 0.5, 0.5, 0.3, -0.3, -0.5};
   const double py[8] = {-0.3, -0.5, -0.5, -0.3, 0.3, 0.5, 0.5, 0.3};
@@ -157,7 +157,7 @@ Scene handScene(const Rig& rig, const Options& o) {
     FrameSpec& f = frames[i];
     const cv::Rect2d b =
         bounds(projectCorners(f.camera, f.target, camPose(rig.preset, f.angle_deg, 0)));
-    const double x = b.x - 0.4 * b.width + ramp(i, o.frames, 0, 1.8 * b.width);
+    const double x = b.x - 0.6 * b.width + ramp(i, o.frames, 0, 2.2 * b.width);
     f.occluders = hand({x, b.y + 0.6 * b.height}, b);
     f.fault = true;
     f.expect = kOkOrRefused;

@@ -92,7 +92,7 @@ def score_frames(truth, angles):
     """Per-frame comparison; returns a dict of the scene's figures."""
     by_frame = {r["frame"]: r for r in angles}
     s = {"frames": len(truth), "ok": 0, "wrong": [], "unexpected": [], "errors": [],
-         "refused": collections.Counter(), "statuses": [], "signs": []}
+         "refused": collections.Counter(), "statuses": [], "signs": [], "z": []}
     for t in truth:
         a = by_frame.get(t["frame"])
         status = a["status"] if a else "missing"
@@ -112,6 +112,7 @@ def score_frames(truth, angles):
         truth_deg = float(t["angle_deg"])
         err = wrap(angle - truth_deg)
         s["errors"].append(abs(err))
+        s["z"].append(abs(err) / sigma if sigma > 0 else math.inf)
         if abs(truth_deg) > 5:
             s["signs"].append(1 if abs(wrap(angle - truth_deg)) < abs(wrap(angle + truth_deg))
                               else -1)
@@ -183,12 +184,13 @@ def table_row(name, meta, s, checks):
     failed = [c.name for c in checks if not c.ok]
     verdict = "pass" if not failed else "**FAIL** (" + ", ".join(failed) + ")"
     if s is None:
-        return f"| {name} | {meta['kind']} | - | - | - | - | - | - | - | - | - | {verdict} |"
+        return f"| {name} | {meta['kind']} | - | - | - | - | - | - | - | - | - | - | {verdict} |"
     refused = ", ".join(f"{k} {v}" for k, v in sorted(s["refused"].items())) or "-"
     mx, rms = fmt_err(s["errors"])
+    z = f"{max(s['z']):.1f}" if s["z"] else "-"
     return (f"| {name} | {meta['kind']} | {s['frames']} | {s['ok']} | {len(s['wrong'])} | "
             f"{refused} | {len(s['unexpected'])} | {s['first_refusal'] or '-'} | "
-            f"{s['alarm'] or '-'} | {mx} | {rms} | {verdict} |")
+            f"{s['alarm'] or '-'} | {mx} | {rms} | {z} | {verdict} |")
 
 
 def sign_check(results):
@@ -256,8 +258,8 @@ def main():
           f"and off by > max({WRONG_SIGMAS:g} sigma, {WRONG_DEG} deg)\n")
     print("| scene | kind | frames | ok | wrong ok | refused fault frames (status count) | "
           "unexpected status | frames to 1st refusal | frames to alarm | max err ok (deg) | "
-          "RMS err ok (deg) | verdict |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "RMS err ok (deg) | max err/sigma ok | verdict |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, meta, s, checks in results:
         print(table_row(name, meta, s, checks))
     sign, detail = sign_check(results)
