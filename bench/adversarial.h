@@ -3,6 +3,7 @@
 // folders described there.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +14,9 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "gonio/app/scenes.h"
 #include "gonio/app/target_file.h"

@@ -134,9 +134,9 @@ def moved_checks(meta, s, stderr, alarm_n, knows_mismatch):
     why = "" if knows_mismatch else " (this gonio has no calibration_mismatch status)"
     if meta.get("alarm_required") == "1":
         ok = alarm is not None and alarm - fault + 1 <= ALARM_WITHIN
-        checks.append(Check("alarm", ok, f"alarm after {s['alarm']} frames of the move, needed "
-                            f"<= {ALARM_WITHIN} ({alarm_n} consecutive calibration_mismatch)"
-                            + ("" if ok else why)))
+        when = "never raised" if alarm is None else f"raised {s['alarm']} frames after the move"
+        checks.append(Check("alarm", ok, f"alarm {when}, needed within {ALARM_WITHIN} "
+                            f"({alarm_n} consecutive calibration_mismatch)" + ("" if ok else why)))
     if "calibration_mismatch" in st:
         said = any("calibration" in line.lower() and ("mismatch" in line.lower() or "fit" in
                                                       line.lower()) for line in stderr.splitlines())
