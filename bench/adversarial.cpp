@@ -77,6 +77,21 @@ Scene otherBoard(const Rig& rig, const Options& o) {
                    std::move(frames));
 }
 
+// The right board printed at another scale (a printer's "fit to page"): the same 6x8 layout
+// with 27 mm squares instead of 30.
+Scene scaledBoard(const Rig& rig, const Options& o) {
+  auto frames = testSweep(rig, o.frames);
+  for (auto& f : frames) {
+    f.target.square_mm = 27;
+    f.has_truth = false;
+    f.fault = true;
+    f.expect = kRefusedAny;
+  }
+  return makeScene("scaled_board", "fault", rig,
+                   "the 6x8 board printed at 90 % (27 mm squares) on the rig calibrated with 30 mm",
+                   std::move(frames));
+}
+
 Scene mirrored(const Rig& rig, const Options& o) {
   auto frames = testSweep(rig, o.frames);
   for (auto& f : frames) {
@@ -237,6 +252,65 @@ Scene edgeOn(const Rig& rig, const Options& o, int seed) {
   return sc;
 }
 
+// Every rig with its scenes, in the order they are rendered.
+using Plan = std::vector<std::pair<Rig, std::vector<Scene>>>;
+
+Plan buildPlan(const Options& o) {
+  Plan plan;
+  Rig oblique = makeRig("oblique", "oblique", o, 1);
+  std::vector<Scene> scenes = {cleanScene(oblique, o),
+                               twoBoards(oblique, o),
+                               otherBoard(oblique, o),
+                               scaledBoard(oblique, o),
+                               mirrored(oblique, o),
+                               motionBlur(oblique, o),
+                               exposureScene(oblique, o, "overexposed", 1.5, 10),
+                               exposureScene(oblique, o, "underexposed", 0.5, 0.02),
+                               specular(oblique, o),
+                               handScene(oblique, o)};
+  for (auto& sc : movedScenes(oblique, o)) scenes.push_back(std::move(sc));
+  plan.emplace_back(oblique, std::move(scenes));
+
+  Rig tele = makeRig("dong_tele", "dong", o, 2);
+  tele.preset.camera.fx *= 1.6;
+  tele.preset.camera.fy *= 1.6;
+  plan.emplace_back(tele, std::vector<Scene>{leavingView(tele, o)});
+
+  for (int k = 1; k <= o.seeds; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "edge_on_seed%02d", k);
+    Rig rig = makeRig(name, "edge-on", o, k, "none");
+    plan.emplace_back(rig, std::vector<Scene>{edgeOn(rig, o, k)});
+  }
+  return plan;
+}
+
+void checkSceneNames(const Plan& plan, const Options& o) {
+  for (const auto& n : o.scenes) {
+    bool known = false;
+    for (const auto& [rig, scenes] : plan)
+      for (const auto& sc : scenes) known |= sc.name == n;
+    if (!known) throw std::runtime_error("--scenes: unknown scene '" + n + "' (--list)");
+  }
+}
+
+// Writes the wanted scenes and the calibration views of their rigs (only those).
+void writePlan(const Plan& plan, const Options& o) {
+  auto wanted = [&](const std::string& n) {
+    return o.scenes.empty() || std::find(o.scenes.begin(), o.scenes.end(), n) != o.scenes.end();
+  };
+  for (const auto& [rig, scenes] : plan) {
+    const auto is_wanted = [&](const Scene& sc) { return wanted(sc.name); };
+    if (std::none_of(scenes.begin(), scenes.end(), is_wanted)) continue;
+    writeRig(rig, o);
+    for (const auto& sc : scenes)
+      if (wanted(sc.name)) {
+        writeScene(sc, rig, o);
+        std::fprintf(stderr, "adversarial: %s (%zu frames)\n", sc.name.c_str(), sc.frames.size());
+      }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -263,49 +337,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    std::vector<std::pair<Rig, std::vector<Scene>>> plan;
-    plan.push_back({makeRig("oblique", "oblique", o, 1), {}});
-    {
-      auto& [rig, scenes] = plan.back();
-      scenes = {cleanScene(rig, o), twoBoards(rig, o), otherBoard(rig, o), mirrored(rig, o),
-                motionBlur(rig, o), exposureScene(rig, o, "overexposed", 1.5, 10),
-                exposureScene(rig, o, "underexposed", 0.5, 0.02), specular(rig, o),
-                handScene(rig, o)};
-      for (auto& s : movedScenes(rig, o)) scenes.push_back(std::move(s));
-    }
-    plan.push_back({makeRig("dong_tele", "dong", o, 2), {}});
-    plan.back().first.preset.camera.fx *= 1.6;
-    plan.back().first.preset.camera.fy *= 1.6;
-    plan.back().second = {leavingView(plan.back().first, o)};
-    for (int k = 1; k <= o.seeds; ++k) {
-      char name[32];
-      std::snprintf(name, sizeof name, "edge_on_seed%02d", k);
-      plan.push_back({makeRig(name, "edge-on", o, k, "none"), {}});
-      plan.back().second = {edgeOn(plan.back().first, o, k)};
-    }
-    for (const auto& n : o.scenes) {
-      bool known = false;
+    const Plan plan = buildPlan(o);
+    if (list) {
       for (const auto& [rig, scenes] : plan)
-        for (const auto& s : scenes) known |= s.name == n;
-      if (!known) throw std::runtime_error("--scenes: unknown scene '" + n + "' (--list)");
+        for (const auto& sc : scenes) std::printf("%s\n", sc.name.c_str());
+      return 0;
     }
-    auto wanted = [&](const std::string& n) {
-      return o.scenes.empty() || std::find(o.scenes.begin(), o.scenes.end(), n) != o.scenes.end();
-    };
-    for (const auto& [rig, scenes] : plan) {
-      bool rig_needed = false;
-      for (const auto& s : scenes) {
-        if (list) std::printf("%s\n", s.name.c_str());
-        rig_needed |= wanted(s.name);
-      }
-      if (list || !rig_needed) continue;
-      writeRig(rig, o);
-      for (const auto& s : scenes)
-        if (wanted(s.name)) {
-          writeScene(s, rig, o);
-          std::fprintf(stderr, "adversarial: %s (%zu frames)\n", s.name.c_str(), s.frames.size());
-        }
-    }
+    checkSceneNames(plan, o);
+    writePlan(plan, o);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "adversarial: error: %s\n", e.what());
     return 1;

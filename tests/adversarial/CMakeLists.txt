@@ -19,7 +19,7 @@ endfunction()
 # Faults that today's statuses must already refuse, or answer right: 0 wrong ok, every
 # frame's status one its fault allows.
 gonio_adversarial_test(faults
-  --scenes clean,two_boards,other_board,mirrored,hand,underexposed,leaving_view)
+  --scenes clean,two_boards,other_board,scaled_board,mirrored,hand,underexposed,leaving_view)
 
 # The camera moved after calibration: calibration_mismatch on every frame after the move, the
 # alarm within 10 frames. Skipped (exit 77) while gonio has no calibration_mismatch status.
