@@ -47,8 +47,10 @@ Scene cleanScene(const Rig& rig, const Options& o) {
   return makeScene("clean", "control", rig, "no fault (control)", testSweep(rig, o.frames));
 }
 
-// A second, static board of the same kind beside the swept range, in the plane the moving
-// board has at the start of the range.
+// A second, static board of the same kind in the plane the moving board has at the start of
+// the range, shifted by cols + 0.5 squares along its rows: there the two lie side by side in
+// one plane (the second, drawn in front, hides the moving board's outer column of squares),
+// the hardest case for a matcher that could slide along a wider grid.
 Scene twoBoards(const Rig& rig, const Options& o) {
   const auto& s = rig.preset;
   const Eigen::Isometry3d beside =
