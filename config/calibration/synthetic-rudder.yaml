@@ -2,7 +2,7 @@
 ---
 # gonio single-axis calibration (Dong 2015): camera, target, axis
 kind: axis
-calibration_time: "2026-12-13T07:10:07Z"
+calibration_time: "2026-12-15T07:51:52Z"
 gonio_version: "0.1.0"
 source: gonio simulate --placement oblique (the true model)
 image_width: 640
@@ -53,7 +53,7 @@ target:
    cols: 6
    rows: 8
    square_mm: 30.
-# p_out (Dong 2015 eqs. 14-15): X_w = Rz(theta) (R_wt X_t + (t, 0, 0)), X_cam = R_cw X_w + T_cw; Z_w = axis, towards the camera
+# p_out (Dong 2015 eqs. 14-15): X_w = Rz(theta) (R_wt X_t + (t, 0, 0)), X_cam = R_cw X_w + T_cw; Z_w = axis, oriented by axis_direction_rule
 axis:
    rvec_world_from_target: [ -1.5707963267948963e+00, 0., 0. ]
    rvec_cam_from_world: [ 1.7853034837671280e+00, 4.7837062671987185e-01,
@@ -71,3 +71,36 @@ frame_angles_deg: [ 0., -2.9107489039916448e+01, -2.2423953090892017e+01,
     1.3138347549934878e+01, 1.7162833600474443e+01,
     2.7132314324680642e+01 ]
 frame_angle_stddev_deg: []
+# the sign rule that oriented the axis (README, "The sign of the angle"): towards_camera, up_in_image or right_in_image; reversed 1 = against the rule on purpose
+axis_direction_rule: up_in_image
+axis_direction_reversed: 0
+# covariance of [fx fy cx cy k1 k2 p1 p2 k3, p_out (10)]: px, mm, rad; propagated into every angle's sigma (all zero: an exact model, e.g. a simulation's truth)
+covariance: !!opencv-matrix
+   rows: 19
+   cols: 19
+   dt: d
+   data: [ 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0., 0.,
+       0., 0., 0., 0., 0., 0., 0., 0., 0., 0. ]
+# required last node: a file without it is incomplete and refused
+end_of_calibration: complete

@@ -16,6 +16,10 @@ namespace gonio::app {
 
 namespace {
 
+// The last node of every file gonio writes: a file without it was cut short.
+constexpr const char* kEndNode = "end_of_calibration";
+constexpr const char* kEndValue = "complete";
+
 constexpr const char* kStddevNames[vision::CameraIntrinsics::kNumParams] = {
     "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
 
@@ -120,6 +124,35 @@ std::string shape(const cv::Mat& m) {
   return std::to_string(m.rows) + "x" + std::to_string(m.cols);
 }
 
+// The nodes an axis file adds to the camera and provenance.
+void writeAxisNodes(cv::FileStorage& fs, const CalibrationFile& f) {
+  fs.writeComment(
+      "p_out (Dong 2015 eqs. 14-15): X_w = Rz(theta) (R_wt X_t + (t, 0, 0)), "
+      "X_cam = R_cw X_w + T_cw; Z_w = axis, oriented by axis_direction_rule");
+  fs << "axis" << "{";
+  writeVec3(fs, "rvec_world_from_target", f.axis.rvec_world_from_target);
+  writeVec3(fs, "rvec_cam_from_world", f.axis.rvec_cam_from_world);
+  fs << "t_mm" << f.axis.t_mm;
+  writeVec3(fs, "T_cam_from_world", f.axis.T_cam_from_world);
+  writeVec3(fs, "direction_in_camera", f.axis.axisDirectionInCamera());
+  writeVec3(fs, "point_in_camera", f.axis.axisPointInCamera());
+  fs << "}";
+  writeDoubles(fs, "frame_angles_deg", f.frame_angles_deg);
+  writeDoubles(fs, "frame_angle_stddev_deg", f.frame_angle_stddev_deg);
+  fs.writeComment(
+      "the sign rule that oriented the axis (README, \"The sign of the angle\"): "
+      "towards_camera, up_in_image or right_in_image; reversed 1 = against the rule on purpose");
+  fs << "axis_direction_rule" << vision::axisDirectionRuleName(f.direction_rule);
+  fs << "axis_direction_reversed" << (f.direction_reversed ? 1 : 0);
+  fs.writeComment(
+      "covariance of [fx fy cx cy k1 k2 p1 p2 k3, p_out (10)]: px, mm, rad; propagated into "
+      "every angle's sigma (all zero: an exact model, e.g. a simulation's truth)");
+  cv::Mat C(19, 19, CV_64F);
+  for (int r = 0; r < 19; ++r)
+    for (int c = 0; c < 19; ++c) C.at<double>(r, c) = f.covariance(r, c);
+  fs << "covariance" << C;
+}
+
 }  // namespace
 
 std::string isoTimeNowUtc() {
@@ -169,30 +202,9 @@ std::string calibrationFileText(const CalibrationFile& f) {
        << f.target.rows << "square_mm" << f.target.square_mm;
     fs << "}";
   }
-  if (f.has_axis) {
-    fs.writeComment(
-        "p_out (Dong 2015 eqs. 14-15): X_w = Rz(theta) (R_wt X_t + (t, 0, 0)), "
-        "X_cam = R_cw X_w + T_cw; Z_w = axis, towards the camera");
-    fs << "axis" << "{";
-    writeVec3(fs, "rvec_world_from_target", f.axis.rvec_world_from_target);
-    writeVec3(fs, "rvec_cam_from_world", f.axis.rvec_cam_from_world);
-    fs << "t_mm" << f.axis.t_mm;
-    writeVec3(fs, "T_cam_from_world", f.axis.T_cam_from_world);
-    writeVec3(fs, "direction_in_camera", f.axis.axisDirectionInCamera());
-    writeVec3(fs, "point_in_camera", f.axis.axisPointInCamera());
-    fs << "}";
-    writeDoubles(fs, "frame_angles_deg", f.frame_angles_deg);
-    writeDoubles(fs, "frame_angle_stddev_deg", f.frame_angle_stddev_deg);
-    if (!f.covariance.isZero(0)) {
-      fs.writeComment(
-          "covariance of [fx fy cx cy k1 k2 p1 p2 k3, p_out (10)]: px, mm, rad; propagated into "
-          "every angle's sigma");
-      cv::Mat C(19, 19, CV_64F);
-      for (int r = 0; r < 19; ++r)
-        for (int c = 0; c < 19; ++c) C.at<double>(r, c) = f.covariance(r, c);
-      fs << "covariance" << C;
-    }
-  }
+  if (f.has_axis) writeAxisNodes(fs, f);
+  fs.writeComment("required last node: a file without it is incomplete and refused");
+  fs << kEndNode << kEndValue;
   return fs.releaseAndGetString();
 }
 
@@ -206,33 +218,39 @@ Status writeCalibrationFile(const std::string& path, const CalibrationFile& file
   return writeFileAtomically(path, text);
 }
 
-Result<CalibrationFile> readCalibrationFile(const std::string& path) {
-  auto text = readWholeFile(path);
-  if (!text) return Error{text.error()};
-  cv::FileStorage fs;
-  try {
-    fs.open(text.value(),
-            cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    std::string msg = e.err;
-    for (char& c : msg)
-      if (c == '\n') c = ' ';
-    return Error{path + ": not a valid OpenCV YAML file: " + msg};
-  }
-  if (!fs.isOpened()) return Error{path + ": not a valid OpenCV YAML file"};
-  const cv::FileNode root = fs.root();
-  if (!root.isMap()) return Error{path + ": not a calibration file (expected a map of nodes)"};
-  const Reader r{path};
-  CalibrationFile f;
+namespace {
 
+std::string incompleteMessage(const Reader& r, bool axis, const std::string& what) {
+  return r.path + ": incomplete calibration file: " + what +
+         " (the file was cut short, or written by an older gonio; run gonio calibrate " +
+         (axis ? "axis" : "intrinsics") + " again)";
+}
+
+// A gonio file (it has `kind`) ends with the end marker and a newline: a file
+// cut at any byte lacks one or the other, whatever OpenCV made of the rest.
+Status checkComplete(const cv::FileNode& root, const std::string& text, const Reader& r) {
+  const bool gonio_file = !root["kind"].empty() || !root["axis"].empty();
+  if (!gonio_file) return okStatus();  // e.g. OpenCV's calibration sample
+  const cv::FileNode end = root[kEndNode];
+  const bool marker = !end.empty() && end.isString() && static_cast<std::string>(end) == kEndValue;
+  if (marker && !text.empty() && text.back() == '\n') return okStatus();
+  const bool axis = !root["axis"].empty() ||
+                    (root["kind"].isString() && static_cast<std::string>(root["kind"]) == "axis");
+  return Error{incompleteMessage(
+      r, axis,
+      marker ? std::string("no newline after the end marker")
+             : "missing node '" + std::string(kEndNode) + ": " + kEndValue + "'")};
+}
+
+Status readCamera(const cv::FileNode& root, const Reader& r, vision::CameraIntrinsics* cam) {
   auto w = r.integer(root["image_width"], "image_width");
   if (!w) return Error{w.error()};
   auto h = r.integer(root["image_height"], "image_height");
   if (!h) return Error{h.error()};
   if (w.value() <= 0) return r.bad("image_width", "must be positive");
   if (h.value() <= 0) return r.bad("image_height", "must be positive");
-  f.camera.width = w.value();
-  f.camera.height = h.value();
+  cam->width = w.value();
+  cam->height = h.value();
 
   auto K = r.matrix(root["camera_matrix"], "camera_matrix");
   if (!K) return Error{K.error()};
@@ -241,11 +259,11 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
   if (k.at<double>(0, 1) != 0 || k.at<double>(1, 0) != 0 || k.at<double>(2, 0) != 0 ||
       k.at<double>(2, 1) != 0 || k.at<double>(2, 2) != 1)
     return r.bad("camera_matrix", "expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
-  f.camera.fx = k.at<double>(0, 0);
-  f.camera.fy = k.at<double>(1, 1);
-  f.camera.cx = k.at<double>(0, 2);
-  f.camera.cy = k.at<double>(1, 2);
-  if (!(f.camera.fx > 0) || !(f.camera.fy > 0))
+  cam->fx = k.at<double>(0, 0);
+  cam->fy = k.at<double>(1, 1);
+  cam->cx = k.at<double>(0, 2);
+  cam->cy = k.at<double>(1, 2);
+  if (!(cam->fx > 0) || !(cam->fy > 0))
     return r.bad("camera_matrix", "focal lengths fx, fy must be positive");
 
   auto D = r.matrix(root["distortion_coefficients"], "distortion_coefficients");
@@ -253,31 +271,42 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
   if (!((D->rows == 1 && D->cols == 5) || (D->rows == 5 && D->cols == 1)))
     return r.bad("distortion_coefficients",
                  "expected 1x5 (k1 k2 p1 p2 k3), got " + shape(D.value()));
-  for (int i = 0; i < 5; ++i) f.camera.dist[i] = D->at<double>(D->rows == 1 ? 0 : i, D->rows == 1 ? i : 0);
+  for (int i = 0; i < 5; ++i)
+    cam->dist[i] = D->at<double>(D->rows == 1 ? 0 : i, D->rows == 1 ? i : 0);
+  return okStatus();
+}
 
-  // Provenance: optional (plain OpenCV files lack it), checked when present.
-  auto p = &f.provenance;
-  auto optString = [&](const char* key, std::string* out) -> Status {
-    if (root[key].empty() || root[key].isNone()) return okStatus();
-    auto s = r.string(root[key], key);
-    if (!s) return Error{s.error()};
-    *out = s.value();
-    return okStatus();
-  };
+// Provenance: optional (plain OpenCV files lack it), checked when present.
+Status readProvenanceStrings(const cv::FileNode& root, const Reader& r, CalibrationProvenance* p) {
   for (auto [key, out] : {std::pair{"calibration_time", &p->calibration_time},
                           std::pair{"gonio_version", &p->gonio_version},
                           std::pair{"source", &p->source},
                           std::pair{"intrinsics_source", &p->intrinsics_source}}) {
-    if (auto st = optString(key, out); !st) return Error{st.error()};
+    if (root[key].empty() || root[key].isNone()) continue;
+    auto s = r.string(root[key], key);
+    if (!s) return Error{s.error()};
+    *out = s.value();
   }
-  if (!root["rms_px"].empty()) {
-    auto v = r.number(root["rms_px"], "rms_px");
+  if (!root["warnings"].empty()) {
+    auto v = r.strings(root["warnings"], "warnings");
+    if (!v) return Error{v.error()};
+    p->warnings = v.value();
+  }
+  if (!root["frames"].empty()) {
+    auto v = r.strings(root["frames"], "frames");
+    if (!v) return Error{v.error()};
+    p->frames = v.value();
+  }
+  return okStatus();
+}
+
+Status readProvenanceNumbers(const cv::FileNode& root, const Reader& r, CalibrationProvenance* p) {
+  for (const char* key : {"rms_px", "avg_reprojection_error"}) {  // the latter: OpenCV's sample
+    if (root[key].empty()) continue;
+    auto v = r.number(root[key], key);
     if (!v) return Error{v.error()};
     p->rms_px = v.value();
-  } else if (!root["avg_reprojection_error"].empty()) {  // OpenCV's sample
-    auto v = r.number(root["avg_reprojection_error"], "avg_reprojection_error");
-    if (!v) return Error{v.error()};
-    p->rms_px = v.value();
+    break;
   }
   if (!root["loss"].empty()) {
     auto s = r.string(root["loss"], "loss");
@@ -290,11 +319,6 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
     auto v = r.number(root["loss_scale_px"], "loss_scale_px");
     if (!v) return Error{v.error()};
     p->loss.scale_px = v.value();
-  }
-  if (!root["frames"].empty()) {
-    auto v = r.strings(root["frames"], "frames");
-    if (!v) return Error{v.error()};
-    p->frames = v.value();
   }
   if (!root["per_view_rms_px"].empty()) {
     auto v = r.doubles(root["per_view_rms_px"], "per_view_rms_px");
@@ -314,95 +338,176 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
       p->intrinsics_stddev[i] = v.value();
     }
   }
-  if (!root["warnings"].empty()) {
-    auto v = r.strings(root["warnings"], "warnings");
-    if (!v) return Error{v.error()};
-    p->warnings = v.value();
-  }
+  return okStatus();
+}
 
-  // Target (axis files; optional in intrinsics files).
-  if (const cv::FileNode t = root["target"]; !t.empty()) {
-    if (!t.isMap()) return r.bad("target", "expected a map type, cols, rows, square_mm");
-    auto type = r.string(t["type"], "target/type");
-    if (!type) return Error{type.error()};
-    if (type.value() != "checkerboard")
-      return r.bad("target/type", "unknown target type '" + type.value() + "' (supported: checkerboard)");
-    auto cols = r.integer(t["cols"], "target/cols");
-    if (!cols) return Error{cols.error()};
-    auto rows = r.integer(t["rows"], "target/rows");
-    if (!rows) return Error{rows.error()};
-    auto sq = r.number(t["square_mm"], "target/square_mm");
-    if (!sq) return Error{sq.error()};
-    f.target.cols = cols.value();
-    f.target.rows = rows.value();
-    f.target.square_mm = sq.value();
-    if (const std::string why = f.target.validate(); !why.empty()) return r.bad("target", why);
+Status readTarget(const cv::FileNode& t, const Reader& r, vision::Target* target) {
+  if (!t.isMap()) return r.bad("target", "expected a map type, cols, rows, square_mm");
+  auto type = r.string(t["type"], "target/type");
+  if (!type) return Error{type.error()};
+  if (type.value() != "checkerboard")
+    return r.bad("target/type",
+                 "unknown target type '" + type.value() + "' (supported: checkerboard)");
+  auto cols = r.integer(t["cols"], "target/cols");
+  if (!cols) return Error{cols.error()};
+  auto rows = r.integer(t["rows"], "target/rows");
+  if (!rows) return Error{rows.error()};
+  auto sq = r.number(t["square_mm"], "target/square_mm");
+  if (!sq) return Error{sq.error()};
+  target->cols = cols.value();
+  target->rows = rows.value();
+  target->square_mm = sq.value();
+  if (const std::string why = target->validate(); !why.empty()) return r.bad("target", why);
+  return okStatus();
+}
+
+Status readAxisModel(const cv::FileNode& a, const Reader& r, vision::AxisModel* axis) {
+  if (!a.isMap()) return r.bad("axis", "expected a map (rvec_world_from_target, ...)");
+  auto rwt = r.vec3(a["rvec_world_from_target"], "axis/rvec_world_from_target");
+  if (!rwt) return Error{rwt.error()};
+  auto rcw = r.vec3(a["rvec_cam_from_world"], "axis/rvec_cam_from_world");
+  if (!rcw) return Error{rcw.error()};
+  auto t = r.number(a["t_mm"], "axis/t_mm");
+  if (!t) return Error{t.error()};
+  auto T = r.vec3(a["T_cam_from_world"], "axis/T_cam_from_world");
+  if (!T) return Error{T.error()};
+  axis->rvec_world_from_target = rwt.value();
+  axis->rvec_cam_from_world = rcw.value();
+  axis->t_mm = t.value();
+  axis->T_cam_from_world = T.value();
+  // The derived nodes are for people; if present they must agree (a hand
+  // edit of one but not the other is caught here).
+  if (!a["direction_in_camera"].empty()) {
+    auto d = r.vec3(a["direction_in_camera"], "axis/direction_in_camera");
+    if (!d) return Error{d.error()};
+    if ((d.value() - axis->axisDirectionInCamera()).norm() > 1e-6)
+      return r.bad("axis/direction_in_camera", "disagrees with axis/rvec_cam_from_world");
+  }
+  if (!a["point_in_camera"].empty()) {
+    auto d = r.vec3(a["point_in_camera"], "axis/point_in_camera");
+    if (!d) return Error{d.error()};
+    if ((d.value() - axis->axisPointInCamera()).norm() > 1e-6)
+      return r.bad("axis/point_in_camera", "disagrees with axis/T_cam_from_world");
+  }
+  return okStatus();
+}
+
+// The sign rule's record: the rule's name, whether it was reversed on
+// purpose, and the axis direction must agree with both.
+Status readDirectionRule(const cv::FileNode& root, const Reader& r, CalibrationFile* f) {
+  auto name = r.string(root["axis_direction_rule"], "axis_direction_rule");
+  if (!name) return Error{name.error()};
+  auto rule = vision::parseAxisDirectionRule(name.value());
+  if (!rule)
+    return r.bad("axis_direction_rule", "unknown rule '" + name.value() +
+                                            "' (towards_camera, up_in_image, right_in_image)");
+  auto rev = r.integer(root["axis_direction_reversed"], "axis_direction_reversed");
+  if (!rev) return Error{rev.error()};
+  if (rev.value() != 0 && rev.value() != 1) return r.bad("axis_direction_reversed", "must be 0 or 1");
+  f->direction_rule = *rule;
+  f->direction_reversed = rev.value() == 1;
+  if (vision::followsAxisDirectionRule(f->axis.axisDirectionInCamera(), *rule) ==
+      f->direction_reversed)
+    return r.bad("axis_direction_rule",
+                 name.value() + (f->direction_reversed ? ", reversed," : "") +
+                     " disagrees with axis/rvec_cam_from_world (the axis points the other way)");
+  return okStatus();
+}
+
+Status readCovariance(const cv::FileNode& cn, const Reader& r, Eigen::Matrix<double, 19, 19>* out) {
+  if (cn.empty() || cn.isNone()) return r.missing("covariance");
+  cv::Mat C;
+  try {
+    cn >> C;
+  } catch (const cv::Exception&) {
+    return r.bad("covariance", "expected a 19x19 matrix");
+  }
+  if (C.rows != 19 || C.cols != 19 || C.type() != CV_64F)
+    return r.bad("covariance", "expected a 19x19 matrix of doubles");
+  for (int i = 0; i < 19; ++i)
+    for (int j = 0; j < 19; ++j) {
+      const double v = C.at<double>(i, j);
+      if (!std::isfinite(v)) return r.bad("covariance", "has a value that is not finite");
+      (*out)(i, j) = v;
+    }
+  for (int i = 0; i < 19; ++i)
+    if ((*out)(i, i) < 0) return r.bad("covariance", "has a negative variance");
+  return okStatus();
+}
+
+// Everything an axis file adds; all of it is required.
+Status readAxisNodes(const cv::FileNode& root, const Reader& r, CalibrationFile* f) {
+  if (auto st = readAxisModel(root["axis"], r, &f->axis); !st) return st;
+  if (!f->has_target) return r.missing("target");
+  if (auto st = readDirectionRule(root, r, f); !st) return st;
+  const size_t nframes = f->provenance.frames.size();
+  auto ang = r.doubles(root["frame_angles_deg"], "frame_angles_deg");
+  if (!ang) return Error{ang.error()};
+  if (ang->size() != nframes)
+    return r.bad("frame_angles_deg", "expected one angle per frame (" + std::to_string(nframes) +
+                                         "), got " + std::to_string(ang->size()));
+  f->frame_angles_deg = ang.value();
+  if (!root["frame_angle_stddev_deg"].empty()) {
+    auto sd = r.doubles(root["frame_angle_stddev_deg"], "frame_angle_stddev_deg");
+    if (!sd) return Error{sd.error()};
+    if (!sd->empty() && sd->size() != nframes)
+      return r.bad("frame_angle_stddev_deg", "expected one value per frame");
+    f->frame_angle_stddev_deg = sd.value();
+  }
+  if (auto st = readCovariance(root["covariance"], r, &f->covariance); !st) return st;
+  f->has_axis = true;
+  return okStatus();
+}
+
+Result<cv::FileNode> openRoot(const std::string& path, const std::string& text, cv::FileStorage* fs) {
+  try {
+    fs->open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  } catch (const cv::Exception& e) {
+    std::string msg = e.err;
+    for (char& c : msg)
+      if (c == '\n') c = ' ';
+    return Error{path + ": not a valid OpenCV YAML file: " + msg};
+  }
+  if (!fs->isOpened()) return Error{path + ": not a valid OpenCV YAML file"};
+  const cv::FileNode root = fs->root();
+  if (!root.isMap()) return Error{path + ": not a calibration file (expected a map of nodes)"};
+  return root;
+}
+
+}  // namespace
+
+Result<CalibrationFile> readCalibrationFile(const std::string& path) {
+  auto text = readWholeFile(path);
+  if (!text) return Error{text.error()};
+  return parseCalibrationText(text.value(), path);
+}
+
+Result<CalibrationFile> parseCalibrationText(const std::string& text, const std::string& path) {
+  const Reader r{path};
+  cv::FileStorage fs;
+  auto root = openRoot(path, text, &fs);
+  if (!root) {
+    // A gonio file cut inside a value often does not parse: say so plainly.
+    if (text.find("\nkind: ") != std::string::npos &&
+        text.find(std::string("\n") + kEndNode + ": ") == std::string::npos)
+      return Error{incompleteMessage(r, text.find("\nkind: axis") != std::string::npos,
+                                     "missing node '" + std::string(kEndNode) + ": " + kEndValue + "'")};
+    return Error{root.error()};
+  }
+  if (auto st = checkComplete(root.value(), text, r); !st) return Error{st.error()};
+  CalibrationFile f;
+  if (auto st = readCamera(root.value(), r, &f.camera); !st) return Error{st.error()};
+  if (auto st = readProvenanceStrings(root.value(), r, &f.provenance); !st) return Error{st.error()};
+  if (auto st = readProvenanceNumbers(root.value(), r, &f.provenance); !st) return Error{st.error()};
+  if (const cv::FileNode t = root.value()["target"]; !t.empty()) {
+    if (auto st = readTarget(t, r, &f.target); !st) return Error{st.error()};
     f.has_target = true;
   }
-
-  if (const cv::FileNode a = root["axis"]; !a.empty()) {
-    if (!a.isMap()) return r.bad("axis", "expected a map (rvec_world_from_target, ...)");
-    auto rwt = r.vec3(a["rvec_world_from_target"], "axis/rvec_world_from_target");
-    if (!rwt) return Error{rwt.error()};
-    auto rcw = r.vec3(a["rvec_cam_from_world"], "axis/rvec_cam_from_world");
-    if (!rcw) return Error{rcw.error()};
-    auto t = r.number(a["t_mm"], "axis/t_mm");
-    if (!t) return Error{t.error()};
-    auto T = r.vec3(a["T_cam_from_world"], "axis/T_cam_from_world");
-    if (!T) return Error{T.error()};
-    f.axis.rvec_world_from_target = rwt.value();
-    f.axis.rvec_cam_from_world = rcw.value();
-    f.axis.t_mm = t.value();
-    f.axis.T_cam_from_world = T.value();
-    // The derived nodes are for people; if present they must agree (a hand
-    // edit of one but not the other is caught here).
-    if (!a["direction_in_camera"].empty()) {
-      auto d = r.vec3(a["direction_in_camera"], "axis/direction_in_camera");
-      if (!d) return Error{d.error()};
-      if ((d.value() - f.axis.axisDirectionInCamera()).norm() > 1e-6)
-        return r.bad("axis/direction_in_camera", "disagrees with axis/rvec_cam_from_world");
-    }
-    if (!a["point_in_camera"].empty()) {
-      auto d = r.vec3(a["point_in_camera"], "axis/point_in_camera");
-      if (!d) return Error{d.error()};
-      if ((d.value() - f.axis.axisPointInCamera()).norm() > 1e-6)
-        return r.bad("axis/point_in_camera", "disagrees with axis/T_cam_from_world");
-    }
-    if (!f.has_target) return r.missing("target");
-    auto ang = r.doubles(root["frame_angles_deg"], "frame_angles_deg");
-    if (!ang) return Error{ang.error()};
-    if (ang->size() != p->frames.size())
-      return r.bad("frame_angles_deg", "expected one angle per frame (" +
-                                           std::to_string(p->frames.size()) + "), got " +
-                                           std::to_string(ang->size()));
-    f.frame_angles_deg = ang.value();
-    if (!root["frame_angle_stddev_deg"].empty()) {
-      auto sd = r.doubles(root["frame_angle_stddev_deg"], "frame_angle_stddev_deg");
-      if (!sd) return Error{sd.error()};
-      if (!sd->empty() && sd->size() != p->frames.size())
-        return r.bad("frame_angle_stddev_deg", "expected one value per frame");
-      f.frame_angle_stddev_deg = sd.value();
-    }
-    if (const cv::FileNode cn = root["covariance"]; !cn.empty()) {
-      cv::Mat C;
-      try {
-        cn >> C;
-      } catch (const cv::Exception&) {
-        return r.bad("covariance", "expected a 19x19 matrix");
-      }
-      if (C.rows != 19 || C.cols != 19 || C.type() != CV_64F)
-        return r.bad("covariance", "expected a 19x19 matrix of doubles");
-      for (int i = 0; i < 19; ++i)
-        for (int j = 0; j < 19; ++j) {
-          const double v = C.at<double>(i, j);
-          if (!std::isfinite(v)) return r.bad("covariance", "has a value that is not finite");
-          f.covariance(i, j) = v;
-        }
-      for (int i = 0; i < 19; ++i)
-        if (f.covariance(i, i) < 0) return r.bad("covariance", "has a negative variance");
-    }
-    f.has_axis = true;
-  }
+  const cv::FileNode kind = root.value()["kind"];
+  const bool says_axis = kind.isString() && static_cast<std::string>(kind) == "axis";
+  if (says_axis && root.value()["axis"].empty()) return r.missing("axis");
+  if (!root.value()["axis"].empty())
+    if (auto st = readAxisNodes(root.value(), r, &f); !st) return Error{st.error()};
   return f;
 }
 

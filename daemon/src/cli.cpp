@@ -287,7 +287,7 @@ std::optional<Failure> cmdIntrinsics(const IntrinsicsArgs& a, Console& console) 
 }
 
 struct AxisArgs {
-  std::string target, intrinsics, out, loss = "huber", image_size;
+  std::string target, intrinsics, out, loss = "huber", image_size, direction = "auto";
   double loss_scale = 1.0, max_rms_px = kDefaultMaxCalibrationRmsPx;
   FrameSource src;
   bool strict = false, refine_intrinsics = false, fix_tangential = false, estimate_k3 = false;
@@ -303,6 +303,7 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   opts.refine_intrinsics = a.refine_intrinsics;
   opts.fix_tangential = a.fix_tangential;
   opts.fix_k3 = !a.estimate_k3;
+  opts.reverse_direction = a.direction == "reverse";
   int w = 0, h = 0;
   if (!a.image_size.empty())
     if (auto f = parseSize(a.image_size, &w, &h)) return f;
@@ -347,6 +348,8 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   file.has_target = true;
   file.axis = res.calibration.axis;
   file.covariance = res.calibration.covariance;
+  file.direction_rule = res.direction.rule;
+  file.direction_reversed = opts.reverse_direction;
   file.has_axis = true;
   file.provenance = provenanceFor(a.src.name(), in->views, res.rms_px, res.view_rms_px, opts.loss);
   file.provenance.intrinsics_stddev = res.intrinsics_stddev;
@@ -595,6 +598,9 @@ int runGonio(int argc, char** argv) {
   ca->add_flag("--strict", aa.strict, "a frame without the board is an error, not skipped");
   ca->add_flag("--fix-tangential", aa.fix_tangential, "keep p1 = p2 = 0 (intrinsics from the sequence)");
   ca->add_flag("--estimate-k3", aa.estimate_k3, "also estimate k3 (intrinsics from the sequence)");
+  ca->add_option("--direction", aa.direction,
+                 "sign of the angle: auto (the rule in the README), reverse (every angle negated)")
+      ->check(CLI::IsMember({"auto", "reverse"}));
   addQuiet(ca);
 
   MeasureArgs ma;

@@ -160,6 +160,7 @@ Status simulate(const SimulateOptions& o, const ProgressFn& progress) {
   truth.target = s.target;
   truth.has_target = true;
   truth.axis = s.axis;
+  truth.direction_rule = vision::chooseAxisDirection(s.axis.axisDirectionInCamera()).rule;
   truth.has_axis = true;
   truth.provenance.calibration_time = isoTimeNowUtc();
   truth.provenance.source = "gonio simulate --placement " + o.placement + " (the true model)";

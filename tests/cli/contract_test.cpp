@@ -457,7 +457,9 @@ TEST_F(BadInput, MissingCalibrationFile) {
 
 TEST_F(BadInput, IntrinsicsFileGivenToMeasure) {
   std::string text = slurp(d / "sim/truth_axis.yaml");
-  text = text.substr(0, text.find("# p_out"));  // drop the axis nodes
+  // Drop the axis nodes and call it an intrinsics file (complete: end marker).
+  text = text.substr(0, text.find("# p_out")) + "end_of_calibration: complete\n";
+  text.replace(text.find("kind: axis"), 10, "kind: intrinsics");
   spit(d / "intr.yaml", text);
   const auto r = gonio(d, {"measure", "--calibration", "intr.yaml", "--points", "sim/test_points.csv",
                            "--out", "angles.csv"});

@@ -116,6 +116,8 @@ CalibrationFile sampleAxisFile() {
   f.axis.rvec_cam_from_world = {-2.2163, 1.0434, -0.0574};
   f.axis.t_mm = 200.000000001;
   f.axis.T_cam_from_world = {30, 540, -440};
+  f.direction_rule = vision::chooseAxisDirection(f.axis.axisDirectionInCamera()).rule;
+  f.direction_reversed = vision::chooseAxisDirection(f.axis.axisDirectionInCamera()).flip;
   f.has_axis = true;
   f.provenance.calibration_time = "2026-12-13T06:16:26Z";
   f.provenance.gonio_version = "0.1.0";
@@ -157,7 +159,9 @@ TEST(CalibrationFile, AxisRoundTripsExactly) {
   EXPECT_EQ(g.provenance.warnings, f.provenance.warnings);
   EXPECT_EQ(g.frame_angles_deg, f.frame_angles_deg);
   EXPECT_EQ(g.frame_angle_stddev_deg, f.frame_angle_stddev_deg);
-  EXPECT_TRUE(g.covariance.isZero(0));  // absent: zero
+  EXPECT_TRUE(g.covariance.isZero(0));  // written as zeros, read as zeros
+  EXPECT_EQ(g.direction_rule, f.direction_rule);
+  EXPECT_EQ(g.direction_reversed, f.direction_reversed);
 }
 
 TEST(CalibrationFile, CovarianceRoundTripsAndIsChecked) {

@@ -71,8 +71,8 @@ TEST(AxisCalibration, PositiveAnglesAreCounterClockwiseSeenFromCamera) {
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_NEAR(r.theta_rad[2] / kDeg, 45, 1e-6);
   // Axis direction points towards the camera.
-  EXPECT_LT(r.calibration.axis.axisDirectionInCamera().dot(r.calibration.axis.axisPointInCamera()),
-            0);
+  EXPECT_LT(r.calibration.axis.axisDirectionInCamera().z(), 0);
+  EXPECT_EQ(r.direction.rule, AxisDirectionRule::kTowardsCamera);
 }
 
 TEST(AxisCalibration, RecoversFromNoisyPointsWithinReportedUncertainty) {
@@ -84,7 +84,7 @@ TEST(AxisCalibration, RecoversFromNoisyPointsWithinReportedUncertainty) {
   const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_NEAR(r.rms_px, 0.5 * std::sqrt(2.0), 0.08);  // RMS of the 2-D residual norm
-  const double sign = r.theta_rad[1] < 0 ? 1 : -1;
+  const double sign = 1;  // the truth's axis is up in the image, as the rule wants
   for (size_t i = 1; i < angles.size(); ++i) {
     ASSERT_GT(r.theta_stddev_rad[i], 0);
     EXPECT_LT(std::abs(sign * r.theta_rad[i] - angles[i] * kDeg), 4.5 * r.theta_stddev_rad[i])
@@ -196,4 +196,140 @@ TEST(AxisCalibration, RefusesToEstimateIntrinsicsFromAnInPlaneSequence) {
   const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, {});
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.error.find("give calibrated intrinsics"), std::string::npos) << r.error;
+}
+
+// ------------------------------------------------------------ sign rule
+
+Eigen::Vector3d unitFromAngles(double out_of_plane_deg, double image_angle_deg) {
+  // image_angle_deg: direction in the image measured from "right" towards
+  // "up" (x right, y down), so 90 = up; out_of_plane_deg > 0 = away from the camera.
+  const double e = out_of_plane_deg * kDeg, p = image_angle_deg * kDeg;
+  return {std::cos(e) * std::cos(p), -std::cos(e) * std::sin(p), std::sin(e)};
+}
+
+TEST(AxisDirectionRule, OutOfTheImagePlanePointsTowardsTheCamera) {
+  for (double e : {20.5, 35.0, 60.0, 90.0})
+    for (double p : {-170.0, -45.0, 0.0, 90.0, 135.0}) {
+      const AxisDirectionChoice away = chooseAxisDirection(unitFromAngles(e, p));
+      EXPECT_EQ(away.rule, AxisDirectionRule::kTowardsCamera) << e << " " << p;
+      EXPECT_TRUE(away.flip) << e << " " << p;
+      const AxisDirectionChoice towards = chooseAxisDirection(unitFromAngles(-e, p));
+      EXPECT_EQ(towards.rule, AxisDirectionRule::kTowardsCamera);
+      EXPECT_FALSE(towards.flip) << e << " " << p;
+      if (e >= 24) EXPECT_TRUE(towards.close_call.empty()) << towards.close_call;
+    }
+}
+
+TEST(AxisDirectionRule, InTheImagePlanePointsUpOrRight) {
+  for (double e : {-19.5, -10.0, 0.0, 10.0, 19.5}) {
+    // Up (within 45 deg of vertical): kept when pointing up, flipped when down.
+    for (double p : {50.0, 90.0, 130.0}) {
+      EXPECT_EQ(chooseAxisDirection(unitFromAngles(e, p)).rule, AxisDirectionRule::kUpInImage);
+      EXPECT_FALSE(chooseAxisDirection(unitFromAngles(e, p)).flip) << e << " " << p;
+      EXPECT_TRUE(chooseAxisDirection(unitFromAngles(e, p + 180)).flip) << e << " " << p;
+    }
+    // Right (within 45 deg of horizontal): kept when pointing right.
+    for (double p : {-40.0, 0.0, 40.0}) {
+      EXPECT_EQ(chooseAxisDirection(unitFromAngles(e, p)).rule, AxisDirectionRule::kRightInImage);
+      EXPECT_FALSE(chooseAxisDirection(unitFromAngles(e, p)).flip) << e << " " << p;
+      EXPECT_TRUE(chooseAxisDirection(unitFromAngles(e, p + 180)).flip) << e << " " << p;
+    }
+  }
+  // The chosen direction satisfies the rule's inequality, and the rule names round-trip.
+  for (double p = -180; p < 180; p += 7.5) {
+    const Eigen::Vector3d a = unitFromAngles(5, p);
+    const AxisDirectionChoice c = chooseAxisDirection(a);
+    EXPECT_TRUE(followsAxisDirectionRule(c.flip ? -a : a, c.rule)) << p;
+    EXPECT_EQ(parseAxisDirectionRule(axisDirectionRuleName(c.rule)), c.rule);
+  }
+  EXPECT_FALSE(parseAxisDirectionRule("towards").has_value());
+}
+
+TEST(AxisDirectionRule, WarnsOnCloseCallsOnly) {
+  // Near the up-left/down-right diagonal (image angle 135 or -45 deg).
+  const AxisDirectionChoice diag = chooseAxisDirection(unitFromAngles(0, 133.5));
+  EXPECT_NE(diag.close_call.find("close call"), std::string::npos) << diag.close_call;
+  EXPECT_NE(diag.close_call.find("diagonal"), std::string::npos) << diag.close_call;
+  EXPECT_NE(diag.close_call.find("up_in_image"), std::string::npos) << diag.close_call;
+  EXPECT_TRUE(chooseAxisDirection(unitFromAngles(0, 140)).close_call.empty());
+  // Near 20 deg out of the plane, where the two branches disagree: pointing
+  // up and away from the camera (the image rule keeps it, the camera rule flips).
+  for (double e : {18.0, 21.5}) {
+    const AxisDirectionChoice c = chooseAxisDirection(unitFromAngles(e, 90));
+    EXPECT_NE(c.close_call.find("out of the image plane"), std::string::npos) << e;
+    EXPECT_NE(c.close_call.find(e < 20 ? "up_in_image" : "towards_camera"), std::string::npos)
+        << c.close_call;
+  }
+  EXPECT_TRUE(chooseAxisDirection(unitFromAngles(16, 90)).close_call.empty());
+  EXPECT_TRUE(chooseAxisDirection(unitFromAngles(24, 90)).close_call.empty());
+  // Where they agree (up and towards the camera) the boundary is no close call.
+  EXPECT_TRUE(chooseAxisDirection(unitFromAngles(-20, 90)).close_call.empty());
+}
+
+// An axis in the image plane (a rudder seen from the side): the old rule took
+// the sign from the line of sight to corner 0's foot on the axis, which moves
+// to the other end of the board when a symmetric board is numbered the other
+// way. The sign must not depend on the numbering nor on the noise.
+TEST(AxisDirectionRule, EdgeOnSignIsTheSameForEveryNumberingAndSeed) {
+  const Scene s = gonio::test::obliqueScene();
+  ASSERT_LT(s.truth.axis.axisDirectionInCamera().y(), -0.99);  // Z_w is up in the image
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const std::vector<double> angles = {0, -30, -15, 10, 20, 35};
+  const auto syms = s.truth.target.symmetries();
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    auto views = sequence(s, angles, 0.05, seed);
+    if (seed % 2 == 0)  // the whole sequence numbered from the other end
+      for (auto& v : views)
+        for (int& id : v.ids) id = syms[1].map[id];
+    const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_LT(r.calibration.axis.axisDirectionInCamera().y(), -0.99) << "seed " << seed;
+    EXPECT_EQ(r.direction.rule, AxisDirectionRule::kUpInImage);
+    for (size_t i = 1; i < angles.size(); ++i)
+      EXPECT_NEAR(r.theta_rad[i] / kDeg, angles[i], 0.1) << "seed " << seed << " view " << i;
+  }
+}
+
+TEST(AxisDirectionRule, ReverseDirectionNegatesEveryAngleAndKeepsTheGeometry) {
+  const Scene s = gonio::test::obliqueScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const std::vector<double> angles = {0, -30, -15, 10, 20, 35};
+  const auto views = sequence(s, angles, 0.2, 3);
+  const AxisCalibrationResult a = calibrateAxis(s.truth.target, views, 640, 480, o);
+  o.reverse_direction = true;
+  const AxisCalibrationResult b = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(a.ok && b.ok);
+  EXPECT_EQ(a.direction.rule, b.direction.rule);
+  EXPECT_GT(b.calibration.axis.axisDirectionInCamera().y(), 0.99);
+  for (size_t i = 0; i < angles.size(); ++i) EXPECT_NEAR(a.theta_rad[i], -b.theta_rad[i], 1e-9);
+  EXPECT_LT(modelDistancePx(a.calibration, b.calibration, -30, 35, -1), 1e-6);
+  // The covariance follows the re-parametrisation: the reversed model's
+  // parameters have the same spread about the flipped geometry (t and the
+  // variance of T_cam_from_world do not change under the flip).
+  for (int i : {15, 16, 17, 18})
+    EXPECT_NEAR(b.calibration.covariance(i, i), a.calibration.covariance(i, i),
+                1e-6 * a.calibration.covariance(i, i) + 1e-15) << i;
+}
+
+TEST(AxisDirectionRule, CalibrationWarnsWhenTheAxisIsNearTheDiagonal) {
+  // The oblique scene rolled so that its (vertical) axis lies 1.5 deg from the
+  // image's up-left/down-right diagonal.
+  Scene s = gonio::test::obliqueScene();
+  const Eigen::Matrix3d roll =
+      Eigen::AngleAxisd(-43.5 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  s.truth.axis.rvec_cam_from_world = rvecFromRotation(roll * s.truth.axis.R_cam_from_world());
+  s.truth.axis.T_cam_from_world = roll * s.truth.axis.T_cam_from_world;
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const auto views = sequence(s, {0, -25, -10, 10, 25}, 0.1, 2);
+  const AxisCalibrationResult r = calibrateAxis(s.truth.target, views, 640, 480, o);
+  ASSERT_TRUE(r.ok) << r.error;
+  bool warned = false;
+  for (const auto& w : r.warnings)
+    warned |= w.find("close call") != std::string::npos &&
+              w.find("--direction reverse") != std::string::npos;
+  EXPECT_TRUE(warned);
+  EXPECT_FALSE(r.direction.close_call.empty());
 }

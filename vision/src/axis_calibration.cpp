@@ -478,7 +478,8 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
   }
 
   // Canonical form: t > 0 (else turn the world by pi about Z_w, which keeps
-  // every angle) and Z_w towards the camera (else flip it, negating angles).
+  // every angle) and Z_w as chooseAxisDirection() says, or against it with
+  // reverse_direction (else flip it, negating angles).
   // The flips re-parametrise p_out; the covariance goes along with the
   // Jacobian of that map, taken numerically with the decisions held fixed.
   auto flipT = [](AxisModel a) {
@@ -490,8 +491,13 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
   };
   const AxisModel raw = AxisModel::fromParams(pout.data());
   const bool flip_t = raw.t_mm < 0;
-  AxisModel probe = flip_t ? flipT(raw) : raw;
-  const bool flip_z = canonicalizeAxisDirection(&probe);
+  res.direction = chooseAxisDirection(raw.axisDirectionInCamera());
+  const bool flip_z = res.direction.flip != options.reverse_direction;
+  if (!res.direction.close_call.empty())
+    res.warnings.push_back(res.direction.close_call +
+                           "; to choose the other sign on purpose, calibrate with the reversed "
+                           "direction (gonio calibrate axis --direction reverse) or set the "
+                           "axis' direction: -1 in goniod");
   auto canonical = [&](const AxisModel& a) {
     AxisModel b = flip_t ? flipT(a) : a;
     return flip_z ? flippedAxisDirection(b) : b;

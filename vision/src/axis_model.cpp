@@ -1,6 +1,8 @@
 #include "gonio/vision/axis_model.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace gonio::vision {
 
@@ -56,14 +58,87 @@ AxisModel flippedAxisDirection(const AxisModel& m) {
   return f;
 }
 
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// The in-image-plane decision value: a's component along the image's up-right
+// diagonal (x right, y down); the tie (exactly on the diagonal) goes right.
+bool inImagePositive(const Eigen::Vector3d& a) {
+  const double d = a.x() - a.y();
+  return d > 0 || (d == 0 && a.x() > 0);
+}
+
+const char* directionWords(AxisDirectionRule rule) {
+  switch (rule) {
+    case AxisDirectionRule::kTowardsCamera: return "towards the camera";
+    case AxisDirectionRule::kUpInImage: return "up in the image";
+    case AxisDirectionRule::kRightInImage: return "right in the image";
+  }
+  return "?";
+}
+
+// The words of a close call: `margin_deg` from `boundary`, decided by `rule`.
+std::string closeCallText(double margin_deg, const char* boundary, AxisDirectionRule rule) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.1f", margin_deg);
+  return std::string("the sign of the angle is a close call: the axis is ") + buf +
+         " deg from " + boundary + ", where the sign rule changes its choice; it was oriented " +
+         directionWords(rule) + " (rule " + axisDirectionRuleName(rule) +
+         "), and another calibration of this rig may choose the other sign";
+}
+
+}  // namespace
+
+const char* axisDirectionRuleName(AxisDirectionRule rule) {
+  switch (rule) {
+    case AxisDirectionRule::kTowardsCamera: return "towards_camera";
+    case AxisDirectionRule::kUpInImage: return "up_in_image";
+    case AxisDirectionRule::kRightInImage: return "right_in_image";
+  }
+  return "?";
+}
+
+std::optional<AxisDirectionRule> parseAxisDirectionRule(const std::string& name) {
+  for (auto r : {AxisDirectionRule::kTowardsCamera, AxisDirectionRule::kUpInImage,
+                 AxisDirectionRule::kRightInImage})
+    if (name == axisDirectionRuleName(r)) return r;
+  return std::nullopt;
+}
+
+bool followsAxisDirectionRule(const Eigen::Vector3d& a, AxisDirectionRule rule) {
+  return rule == AxisDirectionRule::kTowardsCamera ? a.z() < 0 : inImagePositive(a);
+}
+
+AxisDirectionChoice chooseAxisDirection(const Eigen::Vector3d& direction) {
+  const Eigen::Vector3d a = direction.normalized();
+  // Angles of a out of the image plane and from the diagonal plane a.x = a.y.
+  const double out_of_plane_deg = std::asin(std::min(1.0, std::abs(a.z()))) / kDeg;
+  const double from_diagonal_deg = std::asin(std::min(1.0, std::abs(a.x() - a.y()) / M_SQRT2)) / kDeg;
+  AxisDirectionChoice c;
+  if (out_of_plane_deg >= kAxisOutOfImagePlaneDeg) {
+    c.rule = AxisDirectionRule::kTowardsCamera;
+  } else {
+    c.rule = std::abs(a.y()) >= std::abs(a.x()) ? AxisDirectionRule::kUpInImage
+                                                : AxisDirectionRule::kRightInImage;
+  }
+  c.flip = !followsAxisDirectionRule(a, c.rule);
+  // Close calls: near the diagonal while in the image-plane branch, or near
+  // the branch boundary where the two branches pick opposite signs.
+  const bool branches_disagree = (a.z() < 0) != inImagePositive(a);
+  if (c.rule != AxisDirectionRule::kTowardsCamera && from_diagonal_deg < kAxisDirectionCloseCallDeg)
+    c.close_call = closeCallText(from_diagonal_deg, "the image's up-left/down-right diagonal", c.rule);
+  else if (branches_disagree &&
+           std::abs(out_of_plane_deg - kAxisOutOfImagePlaneDeg) < kAxisDirectionCloseCallDeg)
+    c.close_call = closeCallText(std::abs(out_of_plane_deg - kAxisOutOfImagePlaneDeg),
+                                 (std::to_string(static_cast<int>(kAxisOutOfImagePlaneDeg)) +
+                                  " deg out of the image plane").c_str(),
+                                 c.rule);
+  return c;
+}
+
 bool canonicalizeAxisDirection(AxisModel* m) {
-  const Eigen::Vector3d a = m->axisDirectionInCamera();
-  // The line of sight to the axis: if the axis is nearly perpendicular to it,
-  // use "up in the image" instead.
-  const Eigen::Vector3d sight = m->axisPointInCamera().normalized();
-  double score = -a.dot(sight);  // > 0: a points back towards the camera
-  if (std::abs(score) < 0.05) score = -a.y();
-  if (score >= 0) return false;
+  if (!chooseAxisDirection(m->axisDirectionInCamera()).flip) return false;
   *m = flippedAxisDirection(*m);
   return true;
 }

@@ -21,9 +21,17 @@
 //                        direction_in_camera [3] and point_in_camera [3] (mm)
 //                        are written for people and checked on reading
 //   frame_angles_deg     sequence, one per frame (reference = 0)
-//   frame_angle_stddev_deg  sequence, one per frame
-// An axis file is self-contained: it is all `gonio measure` needs. Readers
-// check every node (present, type, shape, finite) and name file and node.
+//   frame_angle_stddev_deg  sequence, one per frame (may be empty)
+//   axis_direction_rule  "towards_camera" | "up_in_image" | "right_in_image":
+//                        the sign rule of axis_model.h that oriented the axis
+//   axis_direction_reversed  0 | 1: 1 = against the rule on purpose
+//   covariance           !!opencv-matrix 19x19 (see CalibrationFile)
+// Every file gonio writes (it has `kind`) ends with the node
+//   end_of_calibration   "complete"
+// and a newline; a file without them was cut short and is refused, whatever
+// else it holds. An axis file is self-contained: it is all `gonio measure`
+// needs. Readers check every node (present, type, shape, finite) and name
+// file and node.
 #pragma once
 
 #include <array>
@@ -58,9 +66,13 @@ struct CalibrationFile {
   vision::AxisModel axis;
   std::vector<double> frame_angles_deg;        // axis files: one per provenance.frames
   std::vector<double> frame_angle_stddev_deg;  // axis files: empty or one per frame
+  // axis files: the sign rule that oriented the axis (axis_model.h), and
+  // whether it was reversed on purpose (calibrate axis --direction reverse).
+  vision::AxisDirectionRule direction_rule = vision::AxisDirectionRule::kTowardsCamera;
+  bool direction_reversed = false;
   // axis files: covariance of [intrinsics (9), p_out (10)] from the bundle
-  // adjustment (node `covariance`, 19x19; zero when absent). The angle
-  // estimator propagates it into every angle's sigma.
+  // adjustment (node `covariance`, 19x19, required; all zero for an exact
+  // model). The angle estimator propagates it into every angle's sigma.
   Eigen::Matrix<double, 19, 19> covariance = Eigen::Matrix<double, 19, 19>::Zero();
 
   vision::AxisCalibration axisCalibration() const {
@@ -80,7 +92,9 @@ Status writeCalibrationFile(const std::string& path, const CalibrationFile& file
 // Reads the camera (and whatever else is present) from an intrinsics or an
 // axis file, or from a plain OpenCV sample calibration.
 Result<CalibrationFile> readCalibrationFile(const std::string& path);
-// As above, and the axis nodes must be there.
+// The same from the file's text; `path` names it in messages.
+Result<CalibrationFile> parseCalibrationText(const std::string& text, const std::string& path);
+// As readCalibrationFile, and the axis nodes must be there.
 Result<CalibrationFile> readAxisCalibrationFile(const std::string& path);
 
 }  // namespace gonio::app

@@ -23,6 +23,9 @@ struct AxisCalibrationOptions {
   bool fix_k3 = true;
   bool fix_tangential = false;
   int max_iterations = 200;
+  // Orient the axis against chooseAxisDirection()'s rule (every angle negated):
+  // the way to flip the sign on purpose.
+  bool reverse_direction = false;
   std::string validate() const;
 };
 
@@ -36,7 +39,9 @@ struct AxisCalibrationResult {
   double rms_px = 0;
   std::vector<std::string> relabeled;  // views whose corner numbering was corrected, in words
   std::vector<DownweightedObservation> downweighted;
-  std::vector<std::string> warnings;   // poorly constrained, in words
+  std::vector<std::string> warnings;   // poorly constrained, close-call sign, in words
+  AxisDirectionChoice direction;       // the sign rule that oriented the axis (flip: before
+                                       // reverse_direction)
   std::array<double, CameraIntrinsics::kNumParams> intrinsics_stddev{};
   double angle_range_deg = 0;          // max - min of theta over the views
   int iterations = 0;

@@ -6,8 +6,9 @@
 //   X_cam      = R_cam_from_world X_w(theta) + T_cam_from_world
 // p_out layout (10 doubles): [rvec_world_from_target (3), rvec_cam_from_world (3),
 //                             t_mm, T_cam_from_world (3, mm)]
-// Z_w is oriented towards the camera, so positive theta is counter-clockwise as
-// seen from the camera (see canonicalizeAxisDirection()).
+// Z_w's sign follows chooseAxisDirection(): towards the camera (positive theta
+// counter-clockwise as seen from it) unless the axis is nearly in the image
+// plane, then up (or right) in the image.
 #pragma once
 
 #include <ceres/rotation.h>
@@ -15,6 +16,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "gonio/vision/camera_model.h"
@@ -89,10 +92,41 @@ inline Eigen::Matrix3d Rz(double theta) {
   return Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
 }
 
-// Re-expresses the model so that Z_w points from the axis towards the camera
-// (flipping Z_w negates every angle); returns true if it flipped. Where the
-// axis is within ~3 deg of perpendicular to the line of sight, "towards the
-// camera" is undefined and Z_w is oriented to point up in the image (-y_cam).
+// The sign convention: which of the two directions of the axis line is +Z_w
+// (positive angles turn counter-clockwise looking against it, right-hand
+// rule). It depends only on the axis direction a in camera coordinates, so it
+// is the same for every labeling of a symmetric board and every reference
+// view, i.e. one sign per rig (README, "The sign of the angle"):
+//   |a.z| >= sin 20 deg (the axis at least 20 deg out of the image plane):
+//       towards the camera, a.z < 0 (counter-clockwise as seen from the camera);
+//   otherwise (nearly in the image plane): a.x - a.y > 0, i.e. up in the image
+//       (a.y < 0) or, within 45 deg of horizontal, right (a.x > 0); the
+//       boundary is the up-left / down-right diagonal.
+enum class AxisDirectionRule { kTowardsCamera, kUpInImage, kRightInImage };
+
+inline constexpr double kAxisOutOfImagePlaneDeg = 20;  // the branch boundary
+inline constexpr double kAxisDirectionCloseCallDeg = 3;  // margin for a warning
+
+struct AxisDirectionChoice {
+  AxisDirectionRule rule = AxisDirectionRule::kTowardsCamera;  // the rule that decided
+  bool flip = false;  // a must be reversed to follow the rule
+  // Non-empty when a differs by less than kAxisDirectionCloseCallDeg from a
+  // direction where the rule would pick the other sign: says which way it
+  // went and how to force it.
+  std::string close_call;
+};
+
+// The choice for axis direction `a` (camera coordinates, any length > 0).
+AxisDirectionChoice chooseAxisDirection(const Eigen::Vector3d& a);
+// "towards_camera", "up_in_image", "right_in_image" (the calibration file's words).
+const char* axisDirectionRuleName(AxisDirectionRule rule);
+std::optional<AxisDirectionRule> parseAxisDirectionRule(const std::string& name);
+// Whether direction `a` satisfies `rule`'s inequality (a.z < 0, a.y < 0 or
+// a.x > 0 with a.x - a.y > 0).
+bool followsAxisDirectionRule(const Eigen::Vector3d& a, AxisDirectionRule rule);
+
+// Re-expresses the model so that Z_w follows chooseAxisDirection() (flipping
+// Z_w negates every angle); returns true if it flipped.
 bool canonicalizeAxisDirection(AxisModel* axis);
 // The same geometry with Z_w reversed (every angle negated).
 AxisModel flippedAxisDirection(const AxisModel& axis);
