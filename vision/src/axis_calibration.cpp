@@ -128,6 +128,57 @@ std::string AxisCalibrationOptions::validate() const {
   return {};
 }
 
+namespace {
+
+// Canonical form of the solved p_out: t > 0 (else turn the world by pi about
+// Z_w, which keeps every angle) and Z_w as chooseAxisDirection() says, or
+// against it with reverse_direction (else flip it, negating the angles).
+// The flips re-parametrise p_out; the covariance goes along with the
+// Jacobian of that map, taken numerically with the decisions held fixed.
+AxisModel canonicalAxisModel(const double* pout, const AxisCalibrationOptions& options,
+                             std::vector<double>* theta, AxisCalibrationResult* res) {
+  auto flipT = [](AxisModel a) {
+    const Eigen::Matrix3d F = Rz(M_PI);
+    a.rvec_world_from_target = rvecFromRotation(F * a.R_world_from_target());
+    a.rvec_cam_from_world = rvecFromRotation(a.R_cam_from_world() * F.transpose());
+    a.t_mm = -a.t_mm;
+    return a;
+  };
+  const AxisModel raw = AxisModel::fromParams(pout);
+  const bool flip_t = raw.t_mm < 0;
+  res->direction = chooseAxisDirection(raw.axisDirectionInCamera());
+  const bool flip_z = res->direction.flip != options.reverse_direction;
+  if (!res->direction.close_call.empty())
+    res->warnings.push_back(res->direction.close_call +
+                            "; to choose the other sign on purpose, calibrate with the reversed "
+                            "direction (gonio calibrate axis --direction reverse) or set the "
+                            "axis' direction: -1 in goniod");
+  auto canonical = [&](const AxisModel& a) {
+    AxisModel b = flip_t ? flipT(a) : a;
+    return flip_z ? flippedAxisDirection(b) : b;
+  };
+  const AxisModel solved = canonical(raw);
+  if (flip_z)
+    for (double& th : *theta) th = -th;
+  for (double& th : *theta) th = wrapAngle(th);
+  if (flip_t || flip_z) {
+    const auto p0 = raw.params();
+    const auto q0 = solved.params();
+    Eigen::Matrix<double, 19, 19> Jm = Eigen::Matrix<double, 19, 19>::Identity();
+    for (int c = 0; c < 10; ++c) {
+      auto p = p0;
+      const double h = 1e-7 * std::max(1.0, std::abs(p[c]));
+      p[c] += h;
+      const auto q = canonical(AxisModel::fromParams(p.data())).params();
+      for (int r = 0; r < 10; ++r) Jm(9 + r, 9 + c) = (q[r] - q0[r]) / h;
+    }
+    res->calibration.covariance = Jm * res->calibration.covariance * Jm.transpose();
+  }
+  return solved;
+}
+
+}  // namespace
+
 AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<LabeledView>& views_in,
                                     int width, int height, const AxisCalibrationOptions& options) {
   AxisCalibrationResult res;
@@ -477,48 +528,7 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     }
   }
 
-  // Canonical form: t > 0 (else turn the world by pi about Z_w, which keeps
-  // every angle) and Z_w as chooseAxisDirection() says, or against it with
-  // reverse_direction (else flip it, negating angles).
-  // The flips re-parametrise p_out; the covariance goes along with the
-  // Jacobian of that map, taken numerically with the decisions held fixed.
-  auto flipT = [](AxisModel a) {
-    const Eigen::Matrix3d F = Rz(M_PI);
-    a.rvec_world_from_target = rvecFromRotation(F * a.R_world_from_target());
-    a.rvec_cam_from_world = rvecFromRotation(a.R_cam_from_world() * F.transpose());
-    a.t_mm = -a.t_mm;
-    return a;
-  };
-  const AxisModel raw = AxisModel::fromParams(pout.data());
-  const bool flip_t = raw.t_mm < 0;
-  res.direction = chooseAxisDirection(raw.axisDirectionInCamera());
-  const bool flip_z = res.direction.flip != options.reverse_direction;
-  if (!res.direction.close_call.empty())
-    res.warnings.push_back(res.direction.close_call +
-                           "; to choose the other sign on purpose, calibrate with the reversed "
-                           "direction (gonio calibrate axis --direction reverse) or set the "
-                           "axis' direction: -1 in goniod");
-  auto canonical = [&](const AxisModel& a) {
-    AxisModel b = flip_t ? flipT(a) : a;
-    return flip_z ? flippedAxisDirection(b) : b;
-  };
-  const AxisModel solved = canonical(raw);
-  if (flip_z)
-    for (double& th : theta) th = -th;
-  for (double& th : theta) th = wrapAngle(th);
-  if (flip_t || flip_z) {
-    const auto p0 = raw.params();
-    const auto q0 = solved.params();
-    Eigen::Matrix<double, 19, 19> Jm = Eigen::Matrix<double, 19, 19>::Identity();
-    for (int c = 0; c < 10; ++c) {
-      auto p = p0;
-      const double h = 1e-7 * std::max(1.0, std::abs(p[c]));
-      p[c] += h;
-      const auto q = canonical(AxisModel::fromParams(p.data())).params();
-      for (int r = 0; r < 10; ++r) Jm(9 + r, 9 + c) = (q[r] - q0[r]) / h;
-    }
-    res.calibration.covariance = Jm * res.calibration.covariance * Jm.transpose();
-  }
+  const AxisModel solved = canonicalAxisModel(pout.data(), options, &theta, &res);
 
   double tmin = 0, tmax = 0;
   for (double th : theta) tmin = std::min(tmin, th), tmax = std::max(tmax, th);
