@@ -232,7 +232,7 @@ Status checkComplete(const cv::FileNode& root, const std::string& text, const Re
   const bool gonio_file = !root["kind"].empty() || !root["axis"].empty();
   if (!gonio_file) return okStatus();  // e.g. OpenCV's calibration sample
   const cv::FileNode end = root[kEndNode];
-  const bool marker = !end.empty() && end.isString() && static_cast<std::string>(end) == kEndValue;
+  const bool marker = end.isString() && static_cast<std::string>(end) == kEndValue;
   if (marker && !text.empty() && text.back() == '\n') return okStatus();
   const bool axis = !root["axis"].empty() ||
                     (root["kind"].isString() && static_cast<std::string>(root["kind"]) == "axis");

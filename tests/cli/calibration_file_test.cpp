@@ -239,6 +239,29 @@ TEST(SignRule, EdgeOnSignIsTheSameForTwentySeeds) {
   }
 }
 
+// The presets' truth follows the rule, checked from how they are built: the
+// camera's up vector is world +Z in dong, oblique and edge-on (the axis, at
+// most 15 deg out of the image plane, so +Z must stay up); in-plane looks
+// along the axis (+Z towards the camera).
+TEST(SignRule, PlacementsFollowTheRule) {
+  for (const char* placement : {"dong", "oblique", "edge-on", "in-plane"}) {
+    auto s = makeScene(placement, nominalTarget());
+    ASSERT_TRUE(s.ok()) << s.error();
+    const Eigen::Vector3d a = s->axis.axisDirectionInCamera();
+    const vision::AxisDirectionChoice c = vision::chooseAxisDirection(a);
+    EXPECT_FALSE(c.flip) << placement;
+    EXPECT_TRUE(c.close_call.empty()) << placement << ": " << c.close_call;
+    if (std::string(placement) == "in-plane") {
+      EXPECT_LT(a.z(), -0.99) << placement;
+      EXPECT_EQ(c.rule, vision::AxisDirectionRule::kTowardsCamera) << placement;
+    } else {
+      EXPECT_LT(std::abs(a.z()), std::sin(20 * M_PI / 180)) << placement;
+      EXPECT_LT(a.y(), -0.96) << placement;
+      EXPECT_EQ(c.rule, vision::AxisDirectionRule::kUpInImage) << placement;
+    }
+  }
+}
+
 TEST(SignRule, EveryPlacementMeasuresItsTruth) {
   for (const char* placement : {"dong", "oblique", "edge-on", "in-plane"}) {
     TempDir d;

@@ -3,7 +3,9 @@
 // inner corners, 30 mm) and scaled to the board actually used, so that the
 // board fills about the same part of the image; intrinsics scale with the
 // image width. Angles are in the canonical convention of axis_model.h (the
-// model is canonicalised here and the ranges follow it).
+// model is canonicalised here and the ranges follow it: dong, oblique and
+// edge-on have the axis (world +Z) up in the image, rule up_in_image; in-plane
+// has it towards the camera, rule towards_camera).
 //
 //   dong      Dong 2015 sec. 5.A: 640x480, fx = fy = 800, (cx, cy) = (322, 243),
 //             t = 200 mm, rotation range (0, 90) deg, board seen at 24-49 deg.
