@@ -22,11 +22,9 @@ gonio_adversarial_test(faults
   --scenes clean,two_boards,other_board,scaled_board,mirrored,hand,underexposed,leaving_view)
 
 # The camera moved after calibration: calibration_mismatch on every frame after the move, the
-# alarm within 10 frames. Skipped (exit 77) while gonio has no calibration_mismatch status.
-gonio_adversarial_test(moved_camera --scenes shift_1px,shift_2px,roll_0.3deg
-  --skip-without calibration_mismatch)
+# alarm within 10 frames.
+gonio_adversarial_test(moved_camera --scenes shift_1px,shift_2px,roll_0.3deg)
 
-# One sign for every calibration of the edge-on rig (issue 6, finding 1). Seeds 1 and 3 come
-# out negated here (480x360) before the sign rule of issue 6: enable this test with that change.
+# One sign for every calibration of the edge-on rig (issue 6, finding 1), the documented rule's
+# (before it, seeds 1 and 3 came out negated at this size).
 gonio_adversarial_test(edge_on_sign --scenes edge_on_seed01,edge_on_seed02,edge_on_seed03)
-set_tests_properties(adversarial.edge_on_sign PROPERTIES DISABLED TRUE)
