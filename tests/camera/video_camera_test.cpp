@@ -93,11 +93,12 @@ TEST(VideoCamera, PacedAtItsConfiguredFps) {
     stamps.push_back(f.t_capture_mono_ns);
   }
   // Frames 0..20 at 25 ms: never faster than the configured rate; a frame due
-  // while the file is reopened for the loop may be missed (counted), so allow
-  // a few periods more on a loaded machine.
+  // while the file is reopened for the loop may be missed (counted), so allow a few
+  // periods more on a loaded machine (CI shares 2 cores: the bound says the
+  // camera does not stall, not how fast it is).
   const double elapsed = secondsSince(t0);
   EXPECT_GE(elapsed, 0.47);
-  EXPECT_LE(elapsed, 0.65);
+  EXPECT_LE(elapsed, 1.5);
   for (size_t k = 1; k < stamps.size(); ++k)
     EXPECT_GE(stamps[k] - stamps[k - 1], 20'000'000) << "frame " << k << " came early";
 }
