@@ -56,6 +56,15 @@ struct Reader {
     if (!std::isfinite(v)) return bad(node, "not a finite number");
     return v;
   }
+  // A standard deviation or variance: >= 0, or +inf where the calibration's
+  // views do not determine it (written as .Inf).
+  Result<double> spread(const cv::FileNode& n, const std::string& node) const {
+    if (n.empty() || n.isNone()) return missing(node);
+    if (!n.isReal() && !n.isInt()) return bad(node, "expected a number");
+    const double v = static_cast<double>(n);
+    if (std::isnan(v) || v < 0) return bad(node, "expected a number >= 0 or .Inf");
+    return v;
+  }
   Result<int> integer(const cv::FileNode& n, const std::string& node) const {
     if (n.empty() || n.isNone()) return missing(node);
     if (!n.isInt()) return bad(node, "expected an integer");
@@ -309,7 +318,7 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
     if (!sd.isMap()) return r.bad("intrinsics_stddev", "expected a map fx, fy, cx, ...");
     for (int i = 0; i < vision::CameraIntrinsics::kNumParams; ++i) {
       const std::string key = std::string("intrinsics_stddev/") + kStddevNames[i];
-      auto v = r.number(sd[kStddevNames[i]], key);
+      auto v = r.spread(sd[kStddevNames[i]], key);
       if (!v) return Error{v.error()};
       p->intrinsics_stddev[i] = v.value();
     }
@@ -377,11 +386,15 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
                                            std::to_string(ang->size()));
     f.frame_angles_deg = ang.value();
     if (!root["frame_angle_stddev_deg"].empty()) {
-      auto sd = r.doubles(root["frame_angle_stddev_deg"], "frame_angle_stddev_deg");
-      if (!sd) return Error{sd.error()};
-      if (!sd->empty() && sd->size() != p->frames.size())
+      const cv::FileNode sn = root["frame_angle_stddev_deg"];
+      if (!sn.isSeq()) return r.bad("frame_angle_stddev_deg", "expected a sequence of numbers");
+      if (sn.size() != 0 && sn.size() != p->frames.size())
         return r.bad("frame_angle_stddev_deg", "expected one value per frame");
-      f.frame_angle_stddev_deg = sd.value();
+      for (int i = 0; i < static_cast<int>(sn.size()); ++i) {
+        auto v = r.spread(sn[i], "frame_angle_stddev_deg[" + std::to_string(i) + "]");
+        if (!v) return Error{v.error()};
+        f.frame_angle_stddev_deg.push_back(v.value());
+      }
     }
     if (const cv::FileNode cn = root["covariance"]; !cn.empty()) {
       cv::Mat C;
@@ -394,8 +407,10 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
         return r.bad("covariance", "expected a 19x19 matrix of doubles");
       for (int i = 0; i < 19; ++i)
         for (int j = 0; j < 19; ++j) {
+          // +inf only as a variance: a parameter the views do not determine.
           const double v = C.at<double>(i, j);
-          if (!std::isfinite(v)) return r.bad("covariance", "has a value that is not finite");
+          if (!std::isfinite(v) && !(i == j && v > 0))
+            return r.bad("covariance", "has a value that is not finite (only a variance may be .Inf)");
           f.covariance(i, j) = v;
         }
       for (int i = 0; i < 19; ++i)

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <limits>
 
+#include "gonio/vision/covariance.h"
+
 namespace gonio::vision {
 namespace {
 
@@ -94,7 +96,7 @@ AngleEstimator::AngleEstimator(const AxisCalibration& calibration,
         }
       }
       const Eigen::Matrix<double, 1, 19> gv = b / a;
-      sigma_cal_grid_[g] = std::sqrt(std::max(0.0, (gv * calib_.covariance * gv.transpose())(0, 0)));
+      sigma_cal_grid_[g] = std::sqrt(propagateVariance(gv, calib_.covariance));  // inf: undetermined
     }
   }
 }
@@ -105,6 +107,8 @@ double AngleEstimator::sigmaCal(double theta) const {
   const double x = (wrapAngle(theta) + M_PI) / (2 * M_PI) * kGrid;
   const int i = std::clamp(static_cast<int>(x), 0, kGrid - 1);
   const double f = x - i;
+  if (std::isinf(sigma_cal_grid_[i]) || std::isinf(sigma_cal_grid_[i + 1]))
+    return std::numeric_limits<double>::infinity();  // not 0 * inf = NaN, which passes every gate
   return sigma_cal_grid_[i] * (1 - f) + sigma_cal_grid_[i + 1] * f;
 }
 

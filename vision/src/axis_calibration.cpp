@@ -9,6 +9,8 @@
 #include <opencv2/calib3d.hpp>
 #include <sstream>
 
+#include "gonio/vision/covariance.h"
+
 namespace gonio::vision {
 namespace {
 
@@ -116,6 +118,27 @@ bool theorem3(const Eigen::Matrix3d& R_ba, const Eigen::Vector3d& T_ba, Eigen::M
 Eigen::Vector3d logRotation(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R);
   return aa.axis() * aa.angle();
+}
+
+// In words: the views leave a direction of the parameters undetermined (its
+// variance is reported as infinite); names the weakest direction's largest
+// components. `cols`: the normal matrix's columns in the 19 + theta layout.
+std::string poorlyConstrainedWarning(const CovarianceEstimate& ce, const std::vector<int>& cols) {
+  static const char* names[19] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3",
+                                  "rvec_wt.x", "rvec_wt.y", "rvec_wt.z", "rvec_cw.x",
+                                  "rvec_cw.y", "rvec_cw.z", "t", "T_cw.x", "T_cw.y", "T_cw.z"};
+  std::ostringstream w;
+  w << "the calibration is poorly constrained (reciprocal condition of the normal matrix "
+    << ce.reciprocal_condition << "): some combination of parameters is not determined by "
+    << "these views, its uncertainty is reported as infinite (mostly";
+  int shown = 0;
+  for (size_t c = 0; c < cols.size() && shown < 3; ++c)
+    if (std::abs(ce.weakest_direction[c]) > 0.3) {
+      w << " " << (cols[c] < 19 ? names[cols[c]] : "theta");
+      ++shown;
+    }
+  w << ")";
+  return w.str();
 }
 
 }  // namespace
@@ -431,50 +454,22 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     for (int c = 9; c < ncols; ++c) cols.push_back(c);
     Eigen::MatrixXd Js(J.rows(), cols.size());
     for (size_t c = 0; c < cols.size(); ++c) Js.col(c) = J.col(cols[c]);
-    // Column scaling so the rank test is unit-free.
-    Eigen::VectorXd scale = Js.colwise().norm();
-    for (int c = 0; c < scale.size(); ++c) if (scale[c] <= 0) scale[c] = 1;
-    const Eigen::MatrixXd Jn = Js * scale.cwiseInverse().asDiagonal();
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(Jn, Eigen::ComputeThinV);
-    const Eigen::VectorXd sv = svd.singularValues();
-    const double cond = sv[0] / std::max(sv[sv.size() - 1], 1e-300);
     const double dof = std::max<double>(1.0, 2.0 * nobs - cols.size());
     const double s2 = 2 * cost / dof;  // residual variance per coordinate
-    // Covariance = s2 (Jn^T Jn)^-1 scaled back.
-    Eigen::VectorXd inv_sv2(sv.size());
-    for (int i = 0; i < sv.size(); ++i) inv_sv2[i] = sv[i] > 1e-10 * sv[0] ? 1 / (sv[i] * sv[i]) : 0;
-    const Eigen::MatrixXd Cn = svd.matrixV() * inv_sv2.asDiagonal() * svd.matrixV().transpose();
+    // s2 (Js^T Js)^-1, infinite along any direction the views do not determine.
+    const CovarianceEstimate ce = covarianceFromNormalMatrix(Js.transpose() * Js, s2);
     res.theta_stddev_rad.assign(m, 0.0);
     for (size_t c1 = 0; c1 < cols.size(); ++c1)
       for (size_t c2 = 0; c2 < cols.size(); ++c2)
         if (cols[c1] < 19 && cols[c2] < 19)
-          res.calibration.covariance(cols[c1], cols[c2]) =
-              s2 * Cn(c1, c2) / (scale[c1] * scale[c2]);
+          res.calibration.covariance(cols[c1], cols[c2]) = ce.covariance(c1, c2);
     for (size_t c = 0; c < cols.size(); ++c) {
-      const double var = s2 * Cn(c, c) / (scale[c] * scale[c]);
+      const double sd = std::sqrt(ce.covariance(c, c));
       const int col = cols[c];
-      if (col < 9) res.intrinsics_stddev[col] = std::sqrt(var);
-      else if (col >= 19) res.theta_stddev_rad[col - 19 + 1] = std::sqrt(var);
+      if (col < 9) res.intrinsics_stddev[col] = sd;
+      else if (col >= 19) res.theta_stddev_rad[col - 19 + 1] = sd;
     }
-    if (cond > 1e8 || sv[sv.size() - 1] < 1e-10 * sv[0]) {
-      std::ostringstream w;
-      w << "the calibration is poorly constrained (Jacobian condition number " << cond
-        << "): some combination of parameters is not determined by these views";
-      // Name the weakest direction's largest components.
-      const Eigen::VectorXd v = svd.matrixV().col(sv.size() - 1);
-      static const char* names[19] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3",
-                                      "rvec_wt.x", "rvec_wt.y", "rvec_wt.z", "rvec_cw.x",
-                                      "rvec_cw.y", "rvec_cw.z", "t", "T_cw.x", "T_cw.y", "T_cw.z"};
-      w << " (mostly";
-      int shown = 0;
-      for (size_t c = 0; c < cols.size() && shown < 3; ++c)
-        if (std::abs(v[c]) > 0.3) {
-          w << " " << (cols[c] < 19 ? names[cols[c]] : "theta");
-          ++shown;
-        }
-      w << ")";
-      res.warnings.push_back(w.str());
-    }
+    if (ce.null_dims > 0) res.warnings.push_back(poorlyConstrainedWarning(ce, cols));
   }
 
   // Canonical form: t > 0 (else turn the world by pi about Z_w, which keeps

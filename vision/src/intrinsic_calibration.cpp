@@ -12,6 +12,8 @@
 #include <limits>
 #include <set>
 
+#include "gonio/vision/covariance.h"
+
 namespace gonio::vision {
 namespace {
 
@@ -353,52 +355,30 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
                             ? (sum_psi2 / m_minus_n) / (sum_a / double(n_points))
                             : 0.0;
 
-  // Jacobi scaling makes the conditioning independent of units (px vs mm vs rad).
-  const Eigen::VectorXd d = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd Hs = d.asDiagonal() * H * d.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Hs);
-  const Eigen::VectorXd& lambda = eig.eigenvalues();  // ascending
-  const double lambda_max = lambda(n_free - 1);
-  const double kRankTol = 1e-10, kIllConditioned = 1e-7;
-  Eigen::VectorXd inv_lambda = Eigen::VectorXd::Zero(n_free);
-  std::vector<bool> undetermined(n_free, false);
-  int null_dims = 0;
-  for (int i = 0; i < n_free; ++i) {
-    if (lambda(i) > kRankTol * lambda_max) {
-      inv_lambda(i) = 1.0 / lambda(i);
-    } else {
-      ++null_dims;
-      for (int j = 0; j < n_free; ++j)
-        if (std::abs(eig.eigenvectors()(j, i)) > 0.05) undetermined[j] = true;
-    }
-  }
-  const Eigen::MatrixXd cov = sigma2 * d.asDiagonal() * eig.eigenvectors() *
-                              inv_lambda.asDiagonal() * eig.eigenvectors().transpose() *
-                              d.asDiagonal();
-  for (int t = 0; t < n_intr_free; ++t) {
-    const int i = free_index[t];
-    result.stddev[i] = undetermined[t] ? std::numeric_limits<double>::infinity()
-                                       : std::sqrt(std::max(0.0, cov(t, t)));
-  }
+  // sigma2 H^-1, infinite along any direction the views do not determine.
+  const CovarianceEstimate ce = covarianceFromNormalMatrix(H, sigma2);
+  const double kIllConditioned = 1e-7;
+  for (int t = 0; t < n_intr_free; ++t)
+    result.stddev[free_index[t]] = std::sqrt(ce.covariance(t, t));
 
   // --- Warnings in words -------------------------------------------------------
-  auto involved = [&](int eigen_col) {
+  auto involved = [&]() {
     std::string names;
     for (int t = 0; t < n_intr_free; ++t)
-      if (std::abs(eig.eigenvectors()(t, eigen_col)) > 0.05)
+      if (std::abs(ce.weakest_direction[t]) > kInvolvedComponent)
         names += (names.empty() ? "" : ", ") + std::string(kParamNames[free_index[t]]);
     return names.empty() ? std::string("the view poses") : names;
   };
-  if (null_dims > 0) {
+  if (ce.null_dims > 0) {
     result.warnings.push_back(
-        "the views do not determine " + involved(0) + " (the Jacobian is rank-deficient by " +
-        std::to_string(null_dims) +
+        "the views do not determine " + involved() + " (the Jacobian is rank-deficient by " +
+        std::to_string(ce.null_dims) +
         "): tilt the target in different directions between views; their stddev is reported "
         "as infinite");
-  } else if (lambda(0) < kIllConditioned * lambda_max) {
-    result.warnings.push_back("the views barely determine " + involved(0) +
+  } else if (ce.reciprocal_condition < kIllConditioned) {
+    result.warnings.push_back("the views barely determine " + involved() +
                               " (ill-conditioned Jacobian, reciprocal condition " +
-                              fmt("%.1e", lambda(0) / lambda_max) +
+                              fmt("%.1e", ce.reciprocal_condition) +
                               "): tilt the target more and in different directions");
   }
   // Parallel target planes (Zhang 2000, sec. 3.3: a degenerate configuration).
