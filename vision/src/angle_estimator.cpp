@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 
+#include "gonio/vision/angle_sigma.h"
 #include "gonio/vision/covariance.h"
 
 namespace gonio::vision {
@@ -215,11 +216,7 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
   res.theta_rad = wrapAngle(theta);
   res.points = n_use;
   res.rms_px = n_use > 0 ? std::sqrt(cost / n_use) : 0;  // per point (2-D)
-  // Per-coordinate residual variance with one parameter estimated; floored so a
-  // near-perfect fit of few points does not claim more than the detector gives.
-  const double dof = std::max(1, 2 * n_use - 1);
-  const double s2 = std::max(cost / dof, 0.02 * 0.02);
-  res.sigma_meas_rad = JtJ > 0 ? std::sqrt(s2 / JtJ) : std::numeric_limits<double>::infinity();
+  res.sigma_meas_rad = measurementSigma(cornerNoiseVariance(cost, n_use, calib_.rms_px), JtJ);
   res.sigma_cal_rad = sigmaCal(theta);
   res.sigma_rad = std::hypot(res.sigma_meas_rad, res.sigma_cal_rad);
   for (size_t k = 0; k < uv.size(); ++k)
