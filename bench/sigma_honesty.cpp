@@ -169,9 +169,8 @@ std::optional<AxisCalibration> calibrateFromImages(const app::ScenePreset& s,
   const int m = 12;
   std::vector<LabeledView> views;
   for (int i = 0; i < m; ++i) {
-    const double deg =
-        i == 0 ? 0.0
-               : s.calib_min_deg + (i - 1 + unit(rng)) * (s.calib_max_deg - s.calib_min_deg) / (m - 1);
+    const double step = (s.calib_max_deg - s.calib_min_deg) / (m - 1);
+    const double deg = i == 0 ? 0.0 : s.calib_min_deg + (i - 1 + unit(rng)) * step;
     const RenderedFrame f = renderTarget(s.camera, s.target, s.axis.camFromTarget(deg * kDeg),
                                          renderOptions(c, rng, seed * 7919 + i));
     auto board = detectBoardLabeled(f.image, s.target);
@@ -231,7 +230,8 @@ Table runImages(const ImageConfig& c, const Args& a) {
 std::vector<Eigen::Vector2d> projectAll(const AxisCalibration& c, double theta) {
   const Eigen::Isometry3d T = c.axis.camFromTarget(theta);
   std::vector<Eigen::Vector2d> uv;
-  for (int i = 0; i < c.target.numPoints(); ++i) uv.push_back(project(c.camera, T * c.target.point(i)));
+  for (int i = 0; i < c.target.numPoints(); ++i)
+    uv.push_back(project(c.camera, T * c.target.point(i)));
   return uv;
 }
 

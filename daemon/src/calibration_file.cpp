@@ -410,7 +410,8 @@ Result<CalibrationFile> readCalibrationFile(const std::string& path) {
           // +inf only as a variance: a parameter the views do not determine.
           const double v = C.at<double>(i, j);
           if (!std::isfinite(v) && !(i == j && v > 0))
-            return r.bad("covariance", "has a value that is not finite (only a variance may be .Inf)");
+            return r.bad("covariance",
+                         "has a value that is not finite (only a variance may be .Inf)");
           f.covariance(i, j) = v;
         }
       for (int i = 0; i < 19; ++i)

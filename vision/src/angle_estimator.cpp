@@ -97,7 +97,7 @@ AngleEstimator::AngleEstimator(const AxisCalibration& calibration,
         }
       }
       const Eigen::Matrix<double, 1, 19> gv = b / a;
-      sigma_cal_grid_[g] = std::sqrt(propagateVariance(gv, calib_.covariance));  // inf: undetermined
+      sigma_cal_grid_[g] = std::sqrt(propagateVariance(gv, calib_.covariance));  // may be inf
     }
   }
 }
