@@ -14,7 +14,10 @@
 // error the calibration adds, err - err_true, against sigma_cal.
 // The sigma gate is off (max_sigma_deg = 90) so no answer is selected by its sigma.
 //
-//   build/bin/sigma_honesty [--seeds N] [--frames N] [--trials N] [--only images|points]
+// `--only bias`: with the true calibration, whether the corner error on images is
+// noise (see runBias).
+//
+//   build/bin/sigma_honesty [--seeds N] [--frames N] [--trials N] [--only images|points|bias]
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -225,6 +228,63 @@ Table runImages(const ImageConfig& c, const Args& a) {
   return t;
 }
 
+// --- Is the corner error noise? ---------------------------------------------
+// With the true calibration: each test angle rendered with 8 noise draws. The
+// error of the angle from the corners averaged over the draws is what a
+// deterministic per-corner bias alone does; beside it the single frames' error,
+// both against the single frames' sigma_meas. Bias that sigma_meas (which
+// treats the residuals as independent noise) does not cover shows as an
+// averaged-corner ratio near or above 1.
+struct BiasRow {
+  double single = 0, averaged = 0;
+  int angles = 0;
+};
+
+BiasRow runBias(const ImageConfig& c) {
+  BiasRow row;
+  auto scene = app::makeScene(c.placement, app::nominalTarget(), c.distortion, 640, 480);
+  if (!scene) return row;
+  const AxisCalibration truth{scene->camera, scene->target, scene->axis};
+  const AngleEstimator est(truth, honestyOptions(0));
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> U(scene->test_min_deg, scene->test_max_deg);
+  double s2 = 0, a2 = 0;
+  int ns = 0;
+  for (int k = 0; k < 12; ++k) {
+    const double th = wrapAngle(U(rng) * kDeg);
+    std::vector<Eigen::Vector2d> sum(truth.target.numPoints(), Eigen::Vector2d::Zero());
+    std::vector<int> seen(truth.target.numPoints(), 0);
+    double var = 0;
+    int ok = 0;
+    for (int draw = 0; draw < 8; ++draw) {
+      RenderOptions ro = renderOptions(c, rng, 1000 * k + draw);
+      ro.exposure = 1;  // only the noise differs between the draws
+      const RenderedFrame f =
+          renderTarget(truth.camera, truth.target, truth.axis.camFromTarget(th), ro);
+      std::vector<Eigen::Vector2d> uv;
+      for (const Corner& cr : detectCorners(f.image)) uv.push_back(cr.uv);
+      const AngleResult r = est.estimate(uv);
+      if (!r.ok()) continue;
+      ++ok;
+      var += r.sigma_meas_rad * r.sigma_meas_rad;
+      const double z = wrapAngle(r.theta_rad - th) / r.sigma_meas_rad;
+      s2 += z * z, ++ns;
+      for (size_t j = 0; j < uv.size(); ++j)
+        if (r.match[j] >= 0) sum[r.match[j]] += uv[j], ++seen[r.match[j]];
+    }
+    std::vector<Eigen::Vector2d> avg;
+    for (size_t i = 0; i < sum.size(); ++i)
+      if (ok > 0 && seen[i] == ok) avg.push_back(sum[i] / ok);
+    const AngleResult ra = est.estimate(avg);
+    if (!ra.ok()) continue;
+    const double za = wrapAngle(ra.theta_rad - th) / std::sqrt(var / ok);
+    a2 += za * za, ++row.angles;
+  }
+  row.single = ns ? std::sqrt(s2 / ns) : 0;
+  row.averaged = row.angles ? std::sqrt(a2 / row.angles) : 0;
+  return row;
+}
+
 // --- Points (Dong 2015 sec. 5.A, as bench/dong_accuracy.cpp) -----------------
 
 std::vector<Eigen::Vector2d> projectAll(const AxisCalibration& c, double theta) {
@@ -283,12 +343,42 @@ bool parseArgs(int argc, char** argv, Args* a) {
       if (!next(&a->trials)) return false;
     } else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) {
       a->only = argv[++i];
-      if (a->only != "images" && a->only != "points") return false;
+      if (a->only != "images" && a->only != "points" && a->only != "bias") return false;
     } else {
       return false;
     }
   }
   return true;
+}
+
+std::vector<ImageConfig> imageConfigs() {
+  return {
+      {"dong", 0.5, 1, 0.2, "mild"},      {"dong", 0.9, 2, 0.3, "strong"},
+      {"dong", 1.3, 3, 0.3, "mild"},      {"oblique", 0.5, 1, 0.2, "mild"},
+      {"oblique", 0.9, 2, 0.3, "strong"}, {"oblique", 1.3, 3, 0.3, "mild"},
+      {"edge-on", 0.5, 1, 0.2, "mild"},   {"edge-on", 0.9, 2, 0.3, "mild"},
+      {"edge-on", 1.3, 3, 0.3, "mild"},   {"in-plane", 0.5, 1, 0.2, "mild"},
+      {"in-plane", 0.9, 2, 0.3, "strong"}, {"in-plane", 1.3, 3, 0.3, "mild"},
+  };
+}
+
+std::string noiseLabel(const ImageConfig& c) {
+  char noise[64];
+  std::snprintf(noise, sizeof noise, "blur %.1f, grey %.0f, %s", c.blur, c.noise,
+                c.distortion.c_str());
+  return noise;
+}
+
+void printBiasTable() {
+  std::printf(
+      "| placement | noise | test angles | single frames: RMS(err/sigma_meas) | corners averaged "
+      "over 8 draws: RMS(err/sigma_meas) |\n|---|---|---|---|---|\n");
+  for (const ImageConfig& c : imageConfigs()) {
+    const BiasRow r = runBias(c);
+    std::printf("| %s | %s | %d | %.2f | %.2f |\n", c.placement.c_str(), noiseLabel(c).c_str(),
+                r.angles, r.single, r.averaged);
+    std::fflush(stdout);
+  }
 }
 
 }  // namespace
@@ -298,26 +388,17 @@ int main(int argc, char** argv) {
   if (!parseArgs(argc, argv, &a)) {
     std::fprintf(stderr,
                  "usage: sigma_honesty [--seeds N] [--frames N] [--trials N] "
-                 "[--only images|points]\n");
+                 "[--only images|points|bias]\n");
     return 2;
   }
-  printHeader();
-  if (a.only != "points") {
-    const std::vector<ImageConfig> configs = {
-        {"dong", 0.5, 1, 0.2, "mild"},     {"dong", 0.9, 2, 0.3, "strong"},
-        {"dong", 1.3, 3, 0.3, "mild"},     {"oblique", 0.5, 1, 0.2, "mild"},
-        {"oblique", 0.9, 2, 0.3, "strong"}, {"oblique", 1.3, 3, 0.3, "mild"},
-        {"edge-on", 0.5, 1, 0.2, "mild"},  {"edge-on", 0.9, 2, 0.3, "mild"},
-        {"edge-on", 1.3, 3, 0.3, "mild"},  {"in-plane", 0.5, 1, 0.2, "mild"},
-        {"in-plane", 0.9, 2, 0.3, "strong"}, {"in-plane", 1.3, 3, 0.3, "mild"},
-    };
-    for (const ImageConfig& c : configs) {
-      char noise[64];
-      std::snprintf(noise, sizeof noise, "blur %.1f, grey %.0f, %s", c.blur, c.noise,
-                    c.distortion.c_str());
-      printRow("images", c.placement, noise, runImages(c, a));
-    }
+  if (a.only == "bias") {
+    printBiasTable();
+    return 0;
   }
+  printHeader();
+  if (a.only != "points")
+    for (const ImageConfig& c : imageConfigs())
+      printRow("images", c.placement, noiseLabel(c), runImages(c, a));
   if (a.only != "images") {
     for (double sigma : {0.1, 0.5, 1.0, 2.0, 4.0}) {
       char noise[32];
