@@ -60,6 +60,15 @@ struct Reader {
     if (!std::isfinite(v)) return bad(node, "not a finite number");
     return v;
   }
+  // A standard deviation or variance: >= 0, or +inf where the calibration's
+  // views do not determine it (written as .Inf).
+  Result<double> spread(const cv::FileNode& n, const std::string& node) const {
+    if (n.empty() || n.isNone()) return missing(node);
+    if (!n.isReal() && !n.isInt()) return bad(node, "expected a number");
+    const double v = static_cast<double>(n);
+    if (std::isnan(v) || v < 0) return bad(node, "expected a number >= 0 or .Inf");
+    return v;
+  }
   Result<int> integer(const cv::FileNode& n, const std::string& node) const {
     if (n.empty() || n.isNone()) return missing(node);
     if (!n.isInt()) return bad(node, "expected an integer");
@@ -333,7 +342,7 @@ Status readProvenanceNumbers(const cv::FileNode& root, const Reader& r, Calibrat
     if (!sd.isMap()) return r.bad("intrinsics_stddev", "expected a map fx, fy, cx, ...");
     for (int i = 0; i < vision::CameraIntrinsics::kNumParams; ++i) {
       const std::string key = std::string("intrinsics_stddev/") + kStddevNames[i];
-      auto v = r.number(sd[kStddevNames[i]], key);
+      auto v = r.spread(sd[kStddevNames[i]], key);
       if (!v) return Error{v.error()};
       p->intrinsics_stddev[i] = v.value();
     }
@@ -426,8 +435,10 @@ Status readCovariance(const cv::FileNode& cn, const Reader& r, Eigen::Matrix<dou
     return r.bad("covariance", "expected a 19x19 matrix of doubles");
   for (int i = 0; i < 19; ++i)
     for (int j = 0; j < 19; ++j) {
+      // +inf only as a variance: a parameter the views do not determine.
       const double v = C.at<double>(i, j);
-      if (!std::isfinite(v)) return r.bad("covariance", "has a value that is not finite");
+      if (!std::isfinite(v) && !(i == j && v > 0))
+        return r.bad("covariance", "has a value that is not finite (only a variance may be .Inf)");
       (*out)(i, j) = v;
     }
   for (int i = 0; i < 19; ++i)
@@ -448,11 +459,15 @@ Status readAxisNodes(const cv::FileNode& root, const Reader& r, CalibrationFile*
                                          "), got " + std::to_string(ang->size()));
   f->frame_angles_deg = ang.value();
   if (!root["frame_angle_stddev_deg"].empty()) {
-    auto sd = r.doubles(root["frame_angle_stddev_deg"], "frame_angle_stddev_deg");
-    if (!sd) return Error{sd.error()};
-    if (!sd->empty() && sd->size() != nframes)
+    const cv::FileNode sn = root["frame_angle_stddev_deg"];
+    if (!sn.isSeq()) return r.bad("frame_angle_stddev_deg", "expected a sequence of numbers");
+    if (sn.size() != 0 && sn.size() != nframes)
       return r.bad("frame_angle_stddev_deg", "expected one value per frame");
-    f->frame_angle_stddev_deg = sd.value();
+    for (int i = 0; i < static_cast<int>(sn.size()); ++i) {
+      auto v = r.spread(sn[i], "frame_angle_stddev_deg[" + std::to_string(i) + "]");
+      if (!v) return Error{v.error()};
+      f->frame_angle_stddev_deg.push_back(v.value());
+    }
   }
   if (auto st = readCovariance(root["covariance"], r, &f->covariance); !st) return st;
   f->has_axis = true;

@@ -8,6 +8,9 @@
 #include <cmath>
 #include <limits>
 
+#include "gonio/vision/angle_sigma.h"
+#include "gonio/vision/covariance.h"
+
 namespace gonio::vision {
 namespace {
 
@@ -110,7 +113,7 @@ AngleEstimator::AngleEstimator(const AxisCalibration& calibration,
         }
       }
       const Eigen::Matrix<double, 1, 19> gv = b / a;
-      sigma_cal_grid_[g] = std::sqrt(std::max(0.0, (gv * calib_.covariance * gv.transpose())(0, 0)));
+      sigma_cal_grid_[g] = std::sqrt(propagateVariance(gv, calib_.covariance));  // may be inf
     }
   }
 }
@@ -121,6 +124,8 @@ double AngleEstimator::sigmaCal(double theta) const {
   const double x = (wrapAngle(theta) + M_PI) / (2 * M_PI) * kGrid;
   const int i = std::clamp(static_cast<int>(x), 0, kGrid - 1);
   const double f = x - i;
+  if (std::isinf(sigma_cal_grid_[i]) || std::isinf(sigma_cal_grid_[i + 1]))
+    return std::numeric_limits<double>::infinity();  // not 0 * inf = NaN, which passes every gate
   return sigma_cal_grid_[i] * (1 - f) + sigma_cal_grid_[i + 1] * f;
 }
 
@@ -227,11 +232,7 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
   res.theta_rad = wrapAngle(theta);
   res.points = n_use;
   res.rms_px = n_use > 0 ? std::sqrt(cost / n_use) : 0;  // per point (2-D)
-  // Per-coordinate residual variance with one parameter estimated; floored so a
-  // near-perfect fit of few points does not claim more than the detector gives.
-  const double dof = std::max(1, 2 * n_use - 1);
-  const double s2 = std::max(cost / dof, 0.02 * 0.02);
-  res.sigma_meas_rad = JtJ > 0 ? std::sqrt(s2 / JtJ) : std::numeric_limits<double>::infinity();
+  res.sigma_meas_rad = measurementSigma(cornerNoiseVariance(cost, n_use, calib_.rms_px), JtJ);
   res.sigma_cal_rad = sigmaCal(theta);
   res.sigma_rad = std::hypot(res.sigma_meas_rad, res.sigma_cal_rad);
   for (size_t k = 0; k < uv.size(); ++k)
