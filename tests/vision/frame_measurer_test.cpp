@@ -183,6 +183,36 @@ TEST(FrameMeasurer, MovedCameraIsCalibrationMismatchByDetectionAndTracking) {
   }
 }
 
+TEST(FrameMeasurer, CameraMovedTooFarForAnyAngleIsStillCalibrationMismatch) {
+  // 5 px: every corner fits no angle within outlier_px (3 px), so Algorithm 1
+  // finds too few points; the moved-camera probe finds the board in an image
+  // that moved.
+  const auto s = gonio::test::obliqueScene();
+  CameraIntrinsics moved = s.truth.camera;
+  moved.cx += 5;
+  FrameMeasurer fm(s.truth, detectionOnly());
+  for (int k = 0; k < 4; ++k) {
+    const AngleResult r = fm.measure(render(s.truth, -10 + 7 * k, k + 1, &moved)).result;
+    EXPECT_EQ(r.status, AngleStatus::kCalibrationMismatch) << k << ": " << angleStatusName(r.status);
+    EXPECT_GE(r.points, 24);
+  }
+}
+
+TEST(FrameMeasurer, ClutterIsNeverACalibrationMismatch) {
+  // Random corners (no board in view) must not raise the moved-camera alarm.
+  const auto s = gonio::test::inPlaneScene();
+  const FrameMeasurer fm(s.truth, detectionOnly());
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> U(0, 1);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<Eigen::Vector2d> uv;
+    for (int k = 0; k < 20 + trial % 80; ++k) uv.emplace_back(U(rng) * 640, U(rng) * 480);
+    const AngleResult r = fm.measurePoints(uv);
+    EXPECT_NE(r.status, AngleStatus::kCalibrationMismatch) << trial;
+    EXPECT_FALSE(r.ok()) << trial;
+  }
+}
+
 TEST(FrameMeasurer, UnmovedCameraPassesTheFitTestAtTheCalibrationsNoise) {
   // Points at the noise the calibration saw: the moved-camera test's false
   // alarms stay rare (mismatch_p = 1e-6 per frame).

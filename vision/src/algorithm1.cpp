@@ -48,11 +48,18 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
   const std::vector<Eigen::Vector3d> rays = viewingRays(uv);
   // Dong's tau_m = 0.1 d first; where that finds too few consistent matches
   // (noise larger than tau_m in the target plane), widen it twice.
+  std::vector<double> peaks;
   for (const double widen : {1.0, 2.0, 4.0}) {
     const double tau_m = widen * options_.tau_m_fraction * calib_.target.minSpacing();
-    out = gate(search(uv, rays, tau_m), uv);
+    out = gate(search(uv, rays, tau_m, &peaks), uv);
     if (!widerMayHelp(out.status)) return out;
   }
+  // No angle explains the corners (too few fit, or those that fit leave the
+  // rest of the board unexplained): is it the board in an image that moved?
+  if (out.status == AngleStatus::kTooFewPoints || out.status == AngleStatus::kInconsistent)
+    for (double theta : peaks)
+      if (AngleResult m = probeMovedCamera(*this, uv, theta); m.status == AngleStatus::kCalibrationMismatch)
+        return m;
   return out;
 }
 
@@ -68,14 +75,17 @@ std::vector<Eigen::Vector3d> AngleEstimator::viewingRays(const std::vector<Eigen
 }
 
 AngleEvidence AngleEstimator::search(const std::vector<Eigen::Vector2d>& uv,
-                                     const std::vector<Eigen::Vector3d>& rays, double tau_m) const {
+                                     const std::vector<Eigen::Vector3d>& rays, double tau_m,
+                                     std::vector<double>* peak_angles) const {
   AngleEvidence e;
   e.best.match.assign(uv.size(), -1);
   e.best.status = AngleStatus::kTooFewPoints;
   const std::vector<Candidate> cand = circleCandidates(uv, rays, tau_m);
+  peak_angles->clear();
   if (cand.empty()) return e;
   std::vector<AngleResult> hyps;
   for (int k : histogramPeaks(cand)) {
+    peak_angles->push_back((k - 180) * kDeg);
     AngleResult r = hypothesisAtPeak(cand, uv, (k - 180) * kDeg);
     if (r.status == AngleStatus::kOk) hyps.push_back(std::move(r));
   }

@@ -114,7 +114,8 @@ class AngleEstimator {
 
   // Algorithm 1's stages (algorithm1.cpp), one rung of the tau_m ladder.
   AngleEvidence search(const std::vector<Eigen::Vector2d>& uv,
-                       const std::vector<Eigen::Vector3d>& rays, double tau_m) const;
+                       const std::vector<Eigen::Vector3d>& rays, double tau_m,
+                       std::vector<double>* peak_angles) const;
   std::vector<Eigen::Vector3d> viewingRays(const std::vector<Eigen::Vector2d>& uv) const;
   std::vector<Candidate> circleCandidates(const std::vector<Eigen::Vector2d>& uv,
                                           const std::vector<Eigen::Vector3d>& rays,
@@ -146,5 +147,14 @@ class AngleEstimator {
   AngleResult rematchAt(const std::vector<Eigen::Vector2d>& uv, double theta) const;
   double insideFraction(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const;
 };
+
+// The moved-camera probe (moved_camera.cpp): the corners `uv` matched to the
+// board predicted at theta0, then fitted with the angle and a similarity of
+// the image (shift, roll, zoom). kCalibrationMismatch where the similarity
+// explains them at the calibration's noise and the angle alone does not (a
+// camera moved too far for any angle to fit within outlier_px); otherwise
+// kTooFewPoints.
+AngleResult probeMovedCamera(const AngleEstimator& estimator, const std::vector<Eigen::Vector2d>& uv,
+                             double theta0_rad);
 
 }  // namespace gonio::vision
