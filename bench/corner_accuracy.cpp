@@ -3,12 +3,16 @@
 // images, against the renderer's exact projections. Prints markdown tables.
 //
 //   corner_accuracy [frames_per_scenario]     (default 12)
+//   corner_accuracy --oblique [frames_per_tilt] (default 16): the bias of each detector on
+//     strongly foreshortened boards (board normal 0-80 deg from the line of sight), along
+//     and across the foreshortened direction (issue 6, finding 7).
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -160,7 +164,11 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
+int obliqueMain(int frames);  // below
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--oblique")
+    return obliqueMain(argc > 2 ? std::max(1, std::atoi(argv[2])) : 16);
   const int n = argc > 1 ? std::max(1, std::atoi(argv[1])) : 12;
   cv::setNumThreads(1);  // one core: the measure thread's budget
 
@@ -358,5 +366,160 @@ int main(int argc, char** argv) {
     }
   }
 
+  return 0;
+}
+
+// ---------------------------------------------------------------------------
+// Bias on strongly foreshortened boards (issue 6, finding 7: the side view).
+// The side view's camera (1024x768, f = 1280 px) and board (8 x 6, 30 mm) at 650 mm:
+// ~59 px squares face on, ~10 px across the foreshortened direction at 80 deg. Each
+// corner's error is split along the foreshortened direction (the image direction of
+// the board's compressed axis there, pointing away from the camera, i.e. towards the
+// smaller squares) and across it. The mean over many corners and frames is the bias:
+// noise averages out, a detector bias does not.
+namespace {
+
+struct BiasStats {
+  long n = 0, missed = 0;
+  double sa = 0, saa = 0, sc = 0, scc = 0;
+  void add(double along, double across) {
+    ++n;
+    sa += along, saa += along * along, sc += across, scc += across * across;
+  }
+  std::string cells() const {
+    if (n == 0) return "0 | - | - | - | -";
+    char b[160];
+    std::snprintf(b, sizeof b, "%ld | %+.4f | %.4f | %+.4f | %.4f", n, sa / n, std::sqrt(saa / n),
+                  sc / n, std::sqrt(scc / n));
+    return b;
+  }
+};
+
+struct ObliqueFrame {
+  RenderedFrame r;
+  std::vector<Eigen::Vector2d> along;  // unit, per target point
+  double min_spacing = 1e9;            // smallest grid spacing in the image
+};
+
+ObliqueFrame makeObliqueFrame(const CameraIntrinsics& cam, const Target& t, double tilt_deg,
+                              double blur, double noise, int i) {
+  std::mt19937_64 rng(4242 + 7919 * i + static_cast<int>(tilt_deg * 10));
+  std::uniform_real_distribution<double> U(-1, 1);
+  const double roll = M_PI * U(rng), sign = i % 2 ? 1 : -1;
+  const Eigen::AngleAxisd tilt(sign * tilt_deg * M_PI / 180, Eigen::Vector3d::UnitX());
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()) * tilt).toRotationMatrix();
+  const Eigen::Vector3d centre(3.5 * t.square_mm, 2.5 * t.square_mm, 0);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R;
+  T.translation() = Eigen::Vector3d(40 * U(rng), 30 * U(rng), 650 + 30 * U(rng)) - R * centre;
+  RenderOptions o;
+  o.blur_sigma_px = blur;
+  o.noise_sigma_grey = noise;
+  o.seed = 500 + i;
+  ObliqueFrame f;
+  f.r = renderTarget(cam, t, T, o);
+  for (int id = 0; id < t.numPoints(); ++id) {
+    const int c = id % t.cols, r = id / t.cols;
+    const int r0 = std::max(0, r - 1), r1 = std::min(t.rows - 1, r + 1);
+    const Eigen::Vector3d x0 = T * t.point(r0 * t.cols + c), x1 = T * t.point(r1 * t.cols + c);
+    const auto& uv = f.r.truth_uv;
+    Eigen::Vector2d a = (uv[r1 * t.cols + c] - uv[r0 * t.cols + c]).normalized();
+    if (x1.z() < x0.z()) a = -a;  // towards the far side
+    f.along.push_back(a);
+    if (r + 1 < t.rows)
+      f.min_spacing = std::min(f.min_spacing, (uv[id + t.cols] - uv[id]).norm());
+    if (c + 1 < t.cols) f.min_spacing = std::min(f.min_spacing, (uv[id + 1] - uv[id]).norm());
+  }
+  return f;
+}
+
+// Matches each visible truth point to the nearest detection within 1 px.
+void addBias(const ObliqueFrame& f, const std::vector<Eigen::Vector2d>& det, BiasStats* s) {
+  for (size_t id = 0; id < f.r.truth_uv.size(); ++id) {
+    if (!f.r.visible[id]) continue;
+    double bd = 1.0;
+    int best = -1;
+    for (size_t k = 0; k < det.size(); ++k) {
+      const double d = (det[k] - f.r.truth_uv[id]).norm();
+      if (d < bd) bd = d, best = static_cast<int>(k);
+    }
+    if (best < 0) {
+      ++s->missed;
+      continue;
+    }
+    const Eigen::Vector2d e = det[best] - f.r.truth_uv[id];
+    const Eigen::Vector2d a = f.along[id], c(-a.y(), a.x());
+    s->add(e.dot(a), e.dot(c));
+  }
+}
+
+std::vector<Eigen::Vector2d> cvToEigen(const std::vector<cv::Point2f>& p) {
+  std::vector<Eigen::Vector2d> o;
+  for (const auto& q : p) o.emplace_back(q.x, q.y);
+  return o;
+}
+
+}  // namespace
+
+int obliqueMain(int frames) {
+  cv::setNumThreads(1);
+  CameraIntrinsics cam;
+  cam.width = 1024, cam.height = 768, cam.fx = cam.fy = 1280, cam.cx = 515.2, cam.cy = 388.7;
+  const std::array<double, 5> mild = {-0.08, 0.02, 0, 0, 0};  // `gonio simulate --distortion mild`
+  const Target t{Target::Type::kCheckerboard, 8, 6, 30.0};
+  const char* names[] = {"gonio detectCorners (measure)", "gonio refineCorners (tracking)",
+                         "gonio detectBoardLabeled (calibration)", "OpenCV SB + ACCURACY",
+                         "OpenCV SB + cornerSubPix"};
+  std::printf("1024x768, f = 1280 px, 8 x 6 board of 30 mm at ~650 mm, %d frames per row; "
+              "error = detected - true, px; along = the foreshortened direction (+ towards "
+              "the far side), across = perpendicular to it.\n\n",
+              frames);
+  std::printf("| tilt deg | blur px | noise grey | distortion | smallest spacing px | detector | "
+              "corners | mean along | RMS along | mean across | RMS across |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+  struct Config {
+    double blur, noise;
+    bool distorted;
+  };
+  for (const Config& cfg :
+       {Config{0.9, 2.0, false}, Config{0.9, 0.0, false}, Config{0.9, 2.0, true}})
+    for (double tilt : {0.0, 30.0, 50.0, 60.0, 70.0, 75.0, 80.0}) {
+      const double blur = cfg.blur, noise = cfg.noise;
+      cam.dist = cfg.distorted ? mild : std::array<double, 5>{};
+      BiasStats st[5];
+      double spacing = 0;
+      for (int i = 0; i < frames; ++i) {
+        const ObliqueFrame f = makeObliqueFrame(cam, t, tilt, blur, noise, i);
+        spacing += f.min_spacing / frames;
+        std::vector<Eigen::Vector2d> uv;
+        for (const Corner& c : detectCorners(f.r.image)) uv.push_back(c.uv);
+        addBias(f, uv, &st[0]);
+        std::vector<Eigen::Vector2d> pred;
+        for (const auto& p : f.r.truth_uv) pred.push_back(p + Eigen::Vector2d(0.7, -0.5));
+        std::vector<bool> ok;
+        const auto ref = refineCorners(f.r.image, pred, 3.0, &ok);
+        uv.clear();
+        for (size_t k = 0; k < ref.size(); ++k)
+          if (ok[k]) uv.push_back(ref[k]);
+        addBias(f, uv, &st[1]);
+        const auto lb = detectBoardLabeled(f.r.image, t);
+        addBias(f, lb ? lb->uv : std::vector<Eigen::Vector2d>{}, &st[2]);
+        std::vector<cv::Point2f> p;
+        const bool found = cv::findChessboardCornersSB(
+            f.r.image, {t.cols, t.rows}, p, cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY);
+        addBias(f, found ? cvToEigen(p) : std::vector<Eigen::Vector2d>{}, &st[3]);
+        if (found) {
+          const int win = std::clamp(static_cast<int>(0.4 * f.min_spacing), 2, 5);
+          const cv::TermCriteria stop(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 1e-3);
+          cv::cornerSubPix(f.r.image, p, cv::Size(win, win), cv::Size(-1, -1), stop);
+        }
+        addBias(f, found ? cvToEigen(p) : std::vector<Eigen::Vector2d>{}, &st[4]);
+      }
+      for (int d = 0; d < 5; ++d)
+        std::printf("| %.0f | %.1f | %.0f | %s | %.1f | %s | %s |\n", tilt, blur, noise,
+                    cfg.distorted ? "mild" : "none", spacing, names[d], st[d].cells().c_str());
+      std::fflush(stdout);
+    }
   return 0;
 }

@@ -128,6 +128,91 @@ TEST(DetectCorners, FindsCornersOnStronglyForeshortenedBoard) {
   EXPECT_GE(r.fraction(), 0.95);
 }
 
+// The side view of issue 6 (finding 7): the camera and board of `bench/side_view.sh`
+// (1024x768, f = 1280 px, 8 x 6 board of 30 mm at 650 mm), turned 70-75 deg away, so the
+// squares are 59 px one way and 15-19 px the other. Noise-free, so what is left is the
+// detector's own error. `along` is the foreshortened direction at each corner, towards
+// the far side (where a perspective bias would point).
+struct AxisBias {
+  int n = 0, visible = 0;
+  double sa = 0, sc = 0, ss = 0;
+  double meanAlong() const { return sa / n; }
+  double meanAcross() const { return sc / n; }
+  double rms() const { return std::sqrt(ss / n); }
+};
+
+RenderedFrame sideViewFrame(double tilt_deg, double roll_rad, Eigen::Isometry3d* T) {
+  CameraIntrinsics c;
+  c.width = 1024, c.height = 768, c.fx = c.fy = 1280, c.cx = 515.2, c.cy = 388.7;
+  const Target t{Target::Type::kCheckerboard, 8, 6, 30.0};
+  *T = Eigen::Isometry3d::Identity();
+  T->linear() = (Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitZ()) *
+                 Eigen::AngleAxisd(tilt_deg * M_PI / 180, Eigen::Vector3d::UnitX()))
+                    .toRotationMatrix();
+  T->translation() = Eigen::Vector3d(7.3, -4.1, 650) - T->linear() * Eigen::Vector3d(105, 75, 0);
+  return renderTarget(c, t, *T, blurNoise(0.9, 0.0, 3));
+}
+
+void addAxisBias(const RenderedFrame& f, const Eigen::Isometry3d& T,
+                 const std::vector<Eigen::Vector2d>& det, AxisBias* b) {
+  const Target t{Target::Type::kCheckerboard, 8, 6, 30.0};
+  for (int id = 0; id < t.numPoints(); ++id) {
+    if (!f.visible[id]) continue;
+    ++b->visible;
+    const int c = id % t.cols, r = id / t.cols;
+    const int r0 = std::max(0, r - 1) * t.cols + c, r1 = std::min(t.rows - 1, r + 1) * t.cols + c;
+    Eigen::Vector2d a = (f.truth_uv[r1] - f.truth_uv[r0]).normalized();
+    if ((T * t.point(r1)).z() < (T * t.point(r0)).z()) a = -a;
+    const Eigen::Vector2d across(-a.y(), a.x());
+    for (const auto& p : det) {
+      const Eigen::Vector2d e = p - f.truth_uv[id];
+      if (e.norm() > 1.0) continue;
+      ++b->n;
+      b->sa += e.dot(a), b->sc += e.dot(across), b->ss += e.squaredNorm();
+      break;
+    }
+  }
+}
+
+// Bound: 0.003 px. If the bias went from +b at one end of the board to -b at the other
+// (the worst case for the angle; a common shift is absorbed by the pose), the board's
+// extent along the foreshortening (>= 5 squares of 59 px face on) would change by 2b,
+// i.e. dtheta = 2b / (295 px sin theta) = 0.0023 deg at theta = 30 deg: 9x below the
+// side view's 0.02 deg goal. The detector measures 0.0001-0.0006 px
+// (bench/corner_accuracy --oblique); the issue's 0.066-0.078 px residuals would need
+// ~0.05 px.
+TEST(DetectCorners, NoBiasAlongOrAcrossTheForeshorteningOfASideView) {
+  AxisBias detected, refined, labeled;
+  for (int i = 0; i < 4; ++i) {
+    Eigen::Isometry3d T;
+    const double tilt = i % 2 ? 75 : -70;
+    const RenderedFrame f = sideViewFrame(tilt, 0.6 * i - 0.9, &T);
+    std::vector<Eigen::Vector2d> uv;
+    for (const Corner& k : detectCorners(f.image)) uv.push_back(k.uv);
+    addAxisBias(f, T, uv, &detected);
+    std::vector<Eigen::Vector2d> pred;
+    for (const auto& p : f.truth_uv) pred.push_back(p + Eigen::Vector2d(0.6, -0.4));
+    std::vector<bool> ok;
+    const std::vector<Eigen::Vector2d> r = refineCorners(f.image, pred, 3.0, &ok);
+    uv.clear();
+    for (size_t k = 0; k < r.size(); ++k)
+      if (ok[k]) uv.push_back(r[k]);
+    addAxisBias(f, T, uv, &refined);
+    const Target t{Target::Type::kCheckerboard, 8, 6, 30.0};
+    if (std::abs(tilt) <= 70)  // SB (which labels the board) rarely finds it beyond ~70 deg
+      if (const auto b = detectBoardLabeled(f.image, t)) addAxisBias(f, T, b->uv, &labeled);
+  }
+  for (const auto& [name, b] : {std::pair{"detectCorners", &detected},
+                                std::pair{"refineCorners", &refined},
+                                std::pair{"detectBoardLabeled", &labeled}}) {
+    ASSERT_GE(b->n, 0.95 * b->visible) << name;
+    ASSERT_GT(b->n, 40) << name;
+    EXPECT_LT(std::abs(b->meanAlong()), 0.003) << name;
+    EXPECT_LT(std::abs(b->meanAcross()), 0.003) << name;
+    EXPECT_LT(b->rms(), 0.012) << name;  // noise-free: aliasing and the window's reach only
+  }
+}
+
 // Corners right at an occluder's edge are half hidden and cannot be found; the test asks
 // for those at least 3 px inside the unoccluded region.
 TEST(DetectCorners, FindsCornersOnFortyPercentOccludedBoard) {
