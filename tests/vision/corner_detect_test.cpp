@@ -133,12 +133,15 @@ TEST(DetectCorners, FindsCornersOnStronglyForeshortenedBoard) {
 // squares are 59 px one way and 15-19 px the other. Noise-free, so what is left is the
 // detector's own error. `along` is the foreshortened direction at each corner, towards
 // the far side (where a perspective bias would point).
+// The along error is also fitted as m + k s, s = the corner's distance from the board's
+// centre towards the far side (px): k is the bias's scale error of the foreshortening.
 struct AxisBias {
   int n = 0, visible = 0;
-  double sa = 0, sc = 0, ss = 0;
+  double sa = 0, sc = 0, ss = 0, s1 = 0, s2 = 0, sas = 0;
   double meanAlong() const { return sa / n; }
   double meanAcross() const { return sc / n; }
   double rms() const { return std::sqrt(ss / n); }
+  double scale() const { return (sas - s1 * sa / n) / (s2 - s1 * s1 / n); }
 };
 
 RenderedFrame sideViewFrame(double tilt_deg, double roll_rad, Eigen::Isometry3d* T) {
@@ -156,6 +159,8 @@ RenderedFrame sideViewFrame(double tilt_deg, double roll_rad, Eigen::Isometry3d*
 void addAxisBias(const RenderedFrame& f, const Eigen::Isometry3d& T,
                  const std::vector<Eigen::Vector2d>& det, AxisBias* b) {
   const Target t{Target::Type::kCheckerboard, 8, 6, 30.0};
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const auto& p : f.truth_uv) centre += p / f.truth_uv.size();
   for (int id = 0; id < t.numPoints(); ++id) {
     if (!f.visible[id]) continue;
     ++b->visible;
@@ -167,20 +172,22 @@ void addAxisBias(const RenderedFrame& f, const Eigen::Isometry3d& T,
     for (const auto& p : det) {
       const Eigen::Vector2d e = p - f.truth_uv[id];
       if (e.norm() > 1.0) continue;
+      const double along = e.dot(a), s = (f.truth_uv[id] - centre).dot(a);
       ++b->n;
-      b->sa += e.dot(a), b->sc += e.dot(across), b->ss += e.squaredNorm();
+      b->sa += along, b->sc += e.dot(across), b->ss += e.squaredNorm();
+      b->s1 += s, b->s2 += s * s, b->sas += along * s;
       break;
     }
   }
 }
 
-// Bound: 0.003 px. If the bias went from +b at one end of the board to -b at the other
-// (the worst case for the angle; a common shift is absorbed by the pose), the board's
-// extent along the foreshortening (>= 5 squares of 59 px face on) would change by 2b,
-// i.e. dtheta = 2b / (295 px sin theta) = 0.0023 deg at theta = 30 deg: 9x below the
-// side view's 0.02 deg goal. The detector measures 0.0001-0.0006 px
-// (bench/corner_accuracy --oblique); the 0.066-0.078 px residuals would need
-// ~0.05 px.
+// Bounds. What turns into an angle error is a bias that changes along the foreshortening:
+// it scales the board's apparent extent there by (1 + k), and the side view reads its angle
+// from that foreshortening, cos theta' = (1 + k) cos theta, so dtheta = -k cot theta. |k| <
+// 5e-5 is 0.005 deg at theta = 30 deg, 4x below the side view's 0.02 deg goal. A common
+// shift (m) is absorbed by the pose; its bound, 0.003 px, is 4x the largest mean bias of
+// bench/corner_accuracy --oblique (0.0008 px); the 0.066-0.078 px residuals would
+// need ~0.05 px.
 TEST(DetectCorners, NoBiasAlongOrAcrossTheForeshorteningOfASideView) {
   AxisBias detected, refined, labeled;
   for (int i = 0; i < 4; ++i) {
@@ -209,7 +216,8 @@ TEST(DetectCorners, NoBiasAlongOrAcrossTheForeshorteningOfASideView) {
     ASSERT_GT(b->n, 40) << name;
     EXPECT_LT(std::abs(b->meanAlong()), 0.003) << name;
     EXPECT_LT(std::abs(b->meanAcross()), 0.003) << name;
-    EXPECT_LT(b->rms(), 0.012) << name;  // noise-free: aliasing and the window's reach only
+    EXPECT_LT(std::abs(b->scale()), 5e-5) << name;
+    EXPECT_LT(b->rms(), 0.012) << name;
   }
 }
 
