@@ -73,8 +73,12 @@ for seed in $seeds; do
   elif [[ "$intrinsics" == truth ]]; then
     intr=(--intrinsics "$d/truth_axis.yaml")
   fi
-  rms=$("$gonio" calibrate axis --target "$out/target.yaml" --images "$d/calib" "${intr[@]}" \
-    --out "$d/axis-$intrinsics.yaml" --quiet | sed -n 's/.*rms \([0-9.]*\) px.*/\1/p')
+  if ! log=$("$gonio" calibrate axis --target "$out/target.yaml" --images "$d/calib" "${intr[@]}" \
+    --out "$d/axis-$intrinsics.yaml" --quiet 2>&1); then
+    echo "| $seed | $intrinsics | calibration failed: ${log//$'\n'/ } | - | - |"
+    continue
+  fi
+  rms=$(sed -n 's/.*rms \([0-9.]*\) px.*/\1/p' <<<"$log")
   "$gonio" measure --calibration "$d/axis-$intrinsics.yaml" --images "$d/test" \
     --out "$d/angles-$intrinsics.csv" --quiet >/dev/null
   [[ -s "$d/opencv.txt" ]] || "$baseline" "$d" >"$d/opencv.txt" 2>&1 || true
