@@ -379,18 +379,24 @@ int main(int argc, char** argv) {
 // noise averages out, a detector bias does not.
 namespace {
 
+// The along error is also fitted as m + k s, s = the corner's distance from the board's
+// centre towards the far side (px): k scales the apparent foreshortening, the part of a
+// bias that becomes an angle error (cos theta' = (1 + k) cos theta; a common shift m is
+// absorbed by the pose).
 struct BiasStats {
   long n = 0, missed = 0;
-  double sa = 0, saa = 0, sc = 0, scc = 0;
-  void add(double along, double across) {
+  double sa = 0, saa = 0, sc = 0, scc = 0, s1 = 0, s2 = 0, sas = 0;
+  void add(double along, double across, double s) {
     ++n;
     sa += along, saa += along * along, sc += across, scc += across * across;
+    s1 += s, s2 += s * s, sas += along * s;
   }
   std::string cells() const {
-    if (n == 0) return "0 | - | - | - | -";
-    char b[160];
-    std::snprintf(b, sizeof b, "%ld | %+.4f | %.4f | %+.4f | %.4f", n, sa / n, std::sqrt(saa / n),
-                  sc / n, std::sqrt(scc / n));
+    if (n < 2) return "0 | - | - | - | - | -";
+    const double k = (sas - s1 * sa / n) / (s2 - s1 * s1 / n);
+    char b[200];
+    std::snprintf(b, sizeof b, "%ld | %+.4f | %.4f | %+.4f | %.4f | %+.1f", n, sa / n,
+                  std::sqrt(saa / n), sc / n, std::sqrt(scc / n), k * 1e6);
     return b;
   }
 };
@@ -436,6 +442,8 @@ ObliqueFrame makeObliqueFrame(const CameraIntrinsics& cam, const Target& t, doub
 
 // Matches each visible truth point to the nearest detection within 1 px.
 void addBias(const ObliqueFrame& f, const std::vector<Eigen::Vector2d>& det, BiasStats* s) {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const auto& p : f.r.truth_uv) centre += p / f.r.truth_uv.size();
   for (size_t id = 0; id < f.r.truth_uv.size(); ++id) {
     if (!f.r.visible[id]) continue;
     double bd = 1.0;
@@ -450,7 +458,7 @@ void addBias(const ObliqueFrame& f, const std::vector<Eigen::Vector2d>& det, Bia
     }
     const Eigen::Vector2d e = det[best] - f.r.truth_uv[id];
     const Eigen::Vector2d a = f.along[id], c(-a.y(), a.x());
-    s->add(e.dot(a), e.dot(c));
+    s->add(e.dot(a), e.dot(c), (f.r.truth_uv[id] - centre).dot(a));
   }
 }
 
@@ -473,11 +481,12 @@ int obliqueMain(int frames) {
                          "OpenCV SB + cornerSubPix"};
   std::printf("1024x768, f = 1280 px, 8 x 6 board of 30 mm at ~650 mm, %d frames per row; "
               "error = detected - true, px; along = the foreshortened direction (+ towards "
-              "the far side), across = perpendicular to it.\n\n",
+              "the far side), across = perpendicular to it; k: the fit along = m + k s, s = "
+              "distance from the board centre towards the far side, px.\n\n",
               frames);
   std::printf("| tilt deg | blur px | noise grey | distortion | smallest spacing px | detector | "
-              "corners | mean along | RMS along | mean across | RMS across |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "corners | mean along | RMS along | mean across | RMS across | scale k (1e-6) |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   struct Config {
     double blur, noise;
     bool distorted;
