@@ -134,7 +134,8 @@ struct Stats {
     std::sort(e.begin(), e.end());
     const double p95 = e.empty() ? 0 : e[std::min(e.size() - 1, size_t(0.95 * e.size()))];
     const long within015 = std::count_if(e.begin(), e.end(), [](double x) { return x <= 0.15; });
-    std::snprintf(buf, sizeof buf, "| %s | %s | %.1f %% | %.1f %% | %.4f | %.3f | %.3f | %.2f | %.1f |",
+    std::snprintf(buf, sizeof buf,
+                  "| %s | %s | %.1f %% | %.1f %% | %.4f | %.3f | %.3f | %.2f | %.1f |",
                   scen.c_str(), det.c_str(), visible ? 100.0 * matched / visible : 0.0,
                   visible ? 100.0 * within015 / visible : 0.0,
                   matched ? std::sqrt(ss / matched) : 0.0, p95, max_err,
@@ -162,16 +163,55 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-}  // namespace
+// Times one call and adds its detections (empty when it found nothing) to `stats`.
+void timed(const Frame& f, Stats* stats, const std::function<std::vector<Eigen::Vector2d>()>& run) {
+  const auto t0 = Clock::now();
+  const std::vector<Eigen::Vector2d> uv = run();
+  stats->add(f, uv, msSince(t0));
+}
 
-int obliqueMain(int frames);  // below
+std::vector<Eigen::Vector2d> cornersUv(const std::vector<Corner>& c) {
+  std::vector<Eigen::Vector2d> uv;
+  for (const auto& k : c) uv.push_back(k.uv);
+  return uv;
+}
 
-int main(int argc, char** argv) {
-  if (argc > 1 && std::string(argv[1]) == "--oblique")
-    return obliqueMain(argc > 2 ? std::max(1, std::atoi(argv[2])) : 16);
-  const int n = argc > 1 ? std::max(1, std::atoi(argv[1])) : 12;
-  cv::setNumThreads(1);  // one core: the measure thread's budget
+struct ScenarioStats {
+  Stats ours, ours_default, labeled, sb, sb_acc, classic;
+};
 
+void measureFrame(const Scenario& s, const Frame& f, ScenarioStats* st) {
+  CornerDetectorOptions o;  // told the smallest spacing to expect (Dong's d in pixels)
+  o.min_spacing_px = std::min(10.0, 0.6 * s.spacing_px);
+  timed(f, &st->ours, [&] { return cornersUv(detectCorners(f.r.image, o)); });
+  timed(f, &st->ours_default, [&] { return cornersUv(detectCorners(f.r.image)); });
+  if (s.occluded != 0 || s.shift_out != 0) return;  // the full-board detectors need the whole board
+  timed(f, &st->labeled, [&] {
+    const auto lb = detectBoardLabeled(f.r.image, f.target);
+    return lb ? lb->uv : std::vector<Eigen::Vector2d>{};
+  });
+  const cv::Size pat(f.target.cols, f.target.rows);
+  auto sb = [&](int flags) {
+    std::vector<cv::Point2f> p;
+    const bool ok = cv::findChessboardCornersSB(f.r.image, pat, p, flags);
+    return ok ? toEigen(p) : std::vector<Eigen::Vector2d>{};
+  };
+  timed(f, &st->sb, [&] { return sb(cv::CALIB_CB_NORMALIZE_IMAGE); });
+  timed(f, &st->sb_acc, [&] { return sb(cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY); });
+  timed(f, &st->classic, [&] {
+    std::vector<cv::Point2f> p;
+    const bool ok = cv::findChessboardCorners(
+        f.r.image, pat, p,
+        cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
+    if (!ok) return std::vector<Eigen::Vector2d>{};
+    const int win = std::clamp(static_cast<int>(0.4 * s.spacing_px), 2, 5);
+    cv::cornerSubPix(f.r.image, p, cv::Size(win, win), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 1e-3));
+    return toEigen(p);
+  });
+}
+
+void accuracyTables(int n) {
   const std::vector<Scenario> scenarios = {
       {"fronto 30 px, blur 0.7, noise 1", false, 30, 10, 0.7, 1.0},
       {"distorted, tilt 35, blur 1.0, noise 2", true, 28, 35, 1.0, 2.0},
@@ -182,7 +222,6 @@ int main(int argc, char** argv) {
       {"40 % occluded, blur 1.0, noise 2", true, 28, 25, 1.0, 2.0, 0.4},
       {"half outside the image, blur 1.0, noise 2", true, 28, 25, 1.0, 2.0, 0, 0.45},
   };
-
   std::printf("Rendered 640x480 frames, 9x6 inner corners, %d frames per scenario; lens k1 = -0.28 "
               "where distorted.\n\n",
               n);
@@ -190,80 +229,38 @@ int main(int argc, char** argv) {
               "spurious / frame | ms / frame |\n|---|---|---|---|---|---|---|---|---|\n");
   for (const Scenario& s : scenarios) {
     const CameraIntrinsics cam = camera(s.distorted);
-    Stats ours, ours_default, labeled, sb, sb_acc, classic;
-    for (int i = 0; i < n; ++i) {
-      const Frame f = makeFrame(s, cam, i);
-      CornerDetectorOptions o;  // told the smallest spacing to expect (Dong's d in pixels)
-      o.min_spacing_px = std::min(10.0, 0.6 * s.spacing_px);
-      auto t0 = Clock::now();
-      const std::vector<Corner> c = detectCorners(f.r.image, o);
-      double t = msSince(t0);
-      std::vector<Eigen::Vector2d> uv;
-      for (const auto& k : c) uv.push_back(k.uv);
-      ours.add(f, uv, t);
-      t0 = Clock::now();
-      const std::vector<Corner> cd = detectCorners(f.r.image);
-      t = msSince(t0);
-      uv.clear();
-      for (const auto& k : cd) uv.push_back(k.uv);
-      ours_default.add(f, uv, t);
-
-      const bool full = s.occluded == 0 && s.shift_out == 0;
-      if (!full) continue;  // the full-board detectors need the whole board
-      t0 = Clock::now();
-      const auto lb = detectBoardLabeled(f.r.image, f.target);
-      t = msSince(t0);
-      labeled.add(f, lb ? lb->uv : std::vector<Eigen::Vector2d>{}, t);
-
-      const cv::Size pat(f.target.cols, f.target.rows);
-      std::vector<cv::Point2f> p;
-      t0 = Clock::now();
-      bool ok = cv::findChessboardCornersSB(f.r.image, pat, p, cv::CALIB_CB_NORMALIZE_IMAGE);
-      t = msSince(t0);
-      sb.add(f, ok ? toEigen(p) : std::vector<Eigen::Vector2d>{}, t);
-
-      t0 = Clock::now();
-      ok = cv::findChessboardCornersSB(f.r.image, pat, p,
-                                       cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY);
-      t = msSince(t0);
-      sb_acc.add(f, ok ? toEigen(p) : std::vector<Eigen::Vector2d>{}, t);
-
-      t0 = Clock::now();
-      ok = cv::findChessboardCorners(f.r.image, pat, p,
-                                     cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
-                                         cv::CALIB_CB_FAST_CHECK);
-      if (ok) {
-        const int win = std::clamp(static_cast<int>(0.4 * s.spacing_px), 2, 5);
-        cv::cornerSubPix(f.r.image, p, cv::Size(win, win), cv::Size(-1, -1),
-                         cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 1e-3));
-      }
-      t = msSince(t0);
-      classic.add(f, ok ? toEigen(p) : std::vector<Eigen::Vector2d>{}, t);
-    }
-    std::printf("%s\n", ours.row(s.name, "gonio detectCorners").c_str());
-    std::printf("%s\n", ours_default.row(s.name, "gonio detectCorners, default options").c_str());
-    if (labeled.frames) {
-      std::printf("%s\n", labeled.row(s.name, "gonio detectBoardLabeled").c_str());
-      std::printf("%s\n", sb.row(s.name, "OpenCV SB").c_str());
-      std::printf("%s\n", sb_acc.row(s.name, "OpenCV SB + ACCURACY").c_str());
-      std::printf("%s\n", classic.row(s.name, "OpenCV classic + cornerSubPix").c_str());
+    ScenarioStats st;
+    for (int i = 0; i < n; ++i) measureFrame(s, makeFrame(s, cam, i), &st);
+    std::printf("%s\n", st.ours.row(s.name, "gonio detectCorners").c_str());
+    std::printf("%s\n",
+                st.ours_default.row(s.name, "gonio detectCorners, default options").c_str());
+    if (st.labeled.frames) {
+      std::printf("%s\n", st.labeled.row(s.name, "gonio detectBoardLabeled").c_str());
+      std::printf("%s\n", st.sb.row(s.name, "OpenCV SB").c_str());
+      std::printf("%s\n", st.sb_acc.row(s.name, "OpenCV SB + ACCURACY").c_str());
+      std::printf("%s\n", st.classic.row(s.name, "OpenCV classic + cornerSubPix").c_str());
     }
     std::fflush(stdout);
   }
+}
 
-  // Speed, one thread, median of repeated runs on one rendered frame per size.
-  std::printf("\n| operation | image | median wall ms | median thread CPU ms |\n|---|---|---|---|\n");
-  auto timeIt = [](int reps, const std::function<void()>& f) {
-    std::vector<double> wall, cpu;
-    for (int i = 0; i < reps; ++i) {
-      const double c0 = threadCpuMs();
-      const auto t0 = Clock::now();
-      f();
-      wall.push_back(msSince(t0));
-      cpu.push_back(threadCpuMs() - c0);
-    }
-    return std::pair{median(wall), median(cpu)};
-  };
+// Median wall and thread-CPU time of `reps` calls, ms.
+std::pair<double, double> timeIt(int reps, const std::function<void()>& f) {
+  std::vector<double> wall, cpu;
+  for (int i = 0; i < reps; ++i) {
+    const double c0 = threadCpuMs();
+    const auto t0 = Clock::now();
+    f();
+    wall.push_back(msSince(t0));
+    cpu.push_back(threadCpuMs() - c0);
+  }
+  return std::pair{median(wall), median(cpu)};
+}
+
+// Speed, one thread, median of repeated runs on one rendered frame per size.
+void speedTable() {
+  std::printf(
+      "\n| operation | image | median wall ms | median thread CPU ms |\n|---|---|---|---|\n");
   for (int scale : {1, 2}) {
     const CameraIntrinsics cam = camera(true, 640 * scale, 480 * scale);
     Scenario s{"speed", true, 28.0 * scale, 30, 1.0, 2.0};
@@ -285,12 +282,21 @@ int main(int argc, char** argv) {
     std::printf("| refineCorners (54 points, radius 3 px) | %s | %.2f | %.2f |\n", size.c_str(),
                 tf.first, tf.second);
   }
-  // Real photos: cluttered lab scenes (OpenCV's left01..14), where most of the time goes
-  // into rejecting X-like clutter.
+}
+
+const char* const kPhotos[] = {"01", "02", "03", "04", "05", "06", "07",
+                               "08", "09", "11", "12", "13", "14"};
+cv::Mat photo(const char* n) {
+  return cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
+                    cv::IMREAD_GRAYSCALE);
+}
+
+// Real photos: cluttered lab scenes (OpenCV's left01..14), where most of the time goes
+// into rejecting X-like clutter.
+void photoSpeedRow() {
   std::vector<double> rw, rc;
-  for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
-    const cv::Mat g = cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
-                                 cv::IMREAD_GRAYSCALE);
+  for (const char* n : kPhotos) {
+    const cv::Mat g = photo(n);
     if (g.empty()) continue;
     const auto t = timeIt(10, [&] { detectCorners(g); });
     rw.push_back(t.first);
@@ -299,73 +305,89 @@ int main(int argc, char** argv) {
   if (!rw.empty())
     std::printf("| detectCorners (opencv-left photos, median over %zu) | 640x480 | %.2f | %.2f |\n",
                 rw.size(), median(rw), median(rc));
-  // Real photos, no ground truth: the reprojection RMS of cv::calibrateCamera over all
-  // 13 views with each detector's corners (same views, same model) ranks them.
-  {
-    const Target t{Target::Type::kCheckerboard, 9, 6, 25.0};
-    std::vector<cv::Point3f> obj;
-    for (int id = 0; id < t.numPoints(); ++id)
-      obj.emplace_back(t.point(id).x(), t.point(id).y(), 0.f);
-    std::vector<std::vector<cv::Point2f>> v_sb, v_csp, v_ours;
-    cv::Size size;
-    for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
-      const cv::Mat g = cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
-                                   cv::IMREAD_GRAYSCALE);
-      if (g.empty()) continue;
-      size = g.size();
-      std::vector<cv::Point2f> sb;
-      if (!cv::findChessboardCornersSB(g, {t.cols, t.rows}, sb, cv::CALIB_CB_NORMALIZE_IMAGE)) continue;
-      const auto b = detectBoardLabeled(g, t);
-      if (!b) continue;
-      std::vector<cv::Point2f> csp = sb, ours;
-      cv::cornerSubPix(g, csp, {5, 5}, {-1, -1},
-                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
-      for (const auto& p : b->uv) ours.emplace_back(p.x(), p.y());
-      v_sb.push_back(sb);
-      v_csp.push_back(csp);
-      v_ours.push_back(ours);
-    }
-    // Unlabeled detection on the same photos: SB's corners stand in for the truth.
-    if (!v_sb.empty()) {
-      std::printf("\nopencv-left photos: detectCorners against SB's corners (1.5 px)\n\n"
-                  "| min_spacing_px | board corners found | spurious per photo |\n|---|---|---|\n");
-      for (double ms : {6.0, 10.0, 20.0}) {
-        long found = 0, spur = 0, total = 0;
-        int k = 0;
-        for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
-          const cv::Mat g = cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
-                                       cv::IMREAD_GRAYSCALE);
-          if (g.empty() || k >= static_cast<int>(v_sb.size())) continue;
-          CornerDetectorOptions o;
-          o.min_spacing_px = ms;
-          const std::vector<Corner> c = detectCorners(g, o);
-          const auto& sb = v_sb[k++];
-          total += sb.size();
-          for (const Corner& q : c) {
-            bool on_board = false;
-            for (const auto& p : sb) on_board |= std::hypot(p.x - q.uv.x(), p.y - q.uv.y()) < 1.5;
-            found += on_board;
-            spur += !on_board;
-          }
-        }
-        std::printf("| %.0f | %ld / %ld | %.1f |\n", ms, found, total, double(spur) / k);
-      }
-    }
-    if (!v_sb.empty()) {
-      std::printf("\nopencv-left photos (%zu views, 9x6): cv::calibrateCamera reprojection RMS "
-                  "with each detector's corners\n\n| corners | RMS px |\n|---|---|\n",
-                  v_sb.size());
-      const std::vector<std::vector<cv::Point3f>> objs(v_sb.size(), obj);
-      for (auto [name, views] : {std::pair{"OpenCV SB", &v_sb},
-                                 std::pair{"OpenCV SB + cornerSubPix 11x11 window", &v_csp},
-                                 std::pair{"gonio detectBoardLabeled", &v_ours}}) {
-        cv::Mat K, dist;
-        std::vector<cv::Mat> rv, tv;
-        std::printf("| %s | %.4f |\n", name, cv::calibrateCamera(objs, *views, size, K, dist, rv, tv));
-      }
-    }
-  }
+}
 
+// Unlabeled detection on the photos: SB's corners (one set per photo where SB and
+// detectBoardLabeled both found the board, in kPhotos order) stand in for the truth.
+void photoUnlabeledTable(const std::vector<std::vector<cv::Point2f>>& v_sb) {
+  std::printf("\nopencv-left photos: detectCorners against SB's corners (1.5 px)\n\n"
+              "| min_spacing_px | board corners found | spurious per photo |\n|---|---|---|\n");
+  for (double ms : {6.0, 10.0, 20.0}) {
+    long found = 0, spur = 0, total = 0;
+    int k = 0;
+    for (const char* n : kPhotos) {
+      const cv::Mat g = photo(n);
+      if (g.empty() || k >= static_cast<int>(v_sb.size())) continue;
+      CornerDetectorOptions o;
+      o.min_spacing_px = ms;
+      const std::vector<Corner> c = detectCorners(g, o);
+      const auto& sb = v_sb[k++];
+      total += sb.size();
+      for (const Corner& q : c) {
+        bool on_board = false;
+        for (const auto& p : sb) on_board |= std::hypot(p.x - q.uv.x(), p.y - q.uv.y()) < 1.5;
+        found += on_board;
+        spur += !on_board;
+      }
+    }
+    std::printf("| %.0f | %ld / %ld | %.1f |\n", ms, found, total, double(spur) / k);
+  }
+}
+
+// Real photos, no ground truth: the reprojection RMS of cv::calibrateCamera over all
+// 13 views with each detector's corners (same views, same model) ranks them.
+void photoTables() {
+  const Target t{Target::Type::kCheckerboard, 9, 6, 25.0};
+  std::vector<cv::Point3f> obj;
+  for (int id = 0; id < t.numPoints(); ++id)
+    obj.emplace_back(t.point(id).x(), t.point(id).y(), 0.f);
+  std::vector<std::vector<cv::Point2f>> v_sb, v_csp, v_ours;
+  cv::Size size;
+  for (const char* n : kPhotos) {
+    const cv::Mat g = photo(n);
+    if (g.empty()) continue;
+    size = g.size();
+    std::vector<cv::Point2f> sb;
+    if (!cv::findChessboardCornersSB(g, {t.cols, t.rows}, sb, cv::CALIB_CB_NORMALIZE_IMAGE))
+      continue;
+    const auto b = detectBoardLabeled(g, t);
+    if (!b) continue;
+    std::vector<cv::Point2f> csp = sb, ours;
+    cv::cornerSubPix(g, csp, {5, 5}, {-1, -1},
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
+    for (const auto& p : b->uv) ours.emplace_back(p.x(), p.y());
+    v_sb.push_back(sb);
+    v_csp.push_back(csp);
+    v_ours.push_back(ours);
+  }
+  if (v_sb.empty()) return;
+  photoUnlabeledTable(v_sb);
+  std::printf("\nopencv-left photos (%zu views, 9x6): cv::calibrateCamera reprojection RMS "
+              "with each detector's corners\n\n| corners | RMS px |\n|---|---|\n",
+              v_sb.size());
+  const std::vector<std::vector<cv::Point3f>> objs(v_sb.size(), obj);
+  for (auto [name, views] : {std::pair{"OpenCV SB", &v_sb},
+                             std::pair{"OpenCV SB + cornerSubPix 11x11 window", &v_csp},
+                             std::pair{"gonio detectBoardLabeled", &v_ours}}) {
+    cv::Mat K, dist;
+    std::vector<cv::Mat> rv, tv;
+    std::printf("| %s | %.4f |\n", name, cv::calibrateCamera(objs, *views, size, K, dist, rv, tv));
+  }
+}
+
+}  // namespace
+
+int obliqueMain(int frames);  // below
+
+int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--oblique")
+    return obliqueMain(argc > 2 ? std::max(1, std::atoi(argv[2])) : 16);
+  const int n = argc > 1 ? std::max(1, std::atoi(argv[1])) : 12;
+  cv::setNumThreads(1);  // one core: the measure thread's budget
+  accuracyTables(n);
+  speedTable();
+  photoSpeedRow();
+  photoTables();
   return 0;
 }
 
