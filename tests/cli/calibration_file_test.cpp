@@ -30,8 +30,6 @@ RunResult gonio(const TempDir& dir, const std::vector<std::string>& args) {
   return test::runGonio(dir, args);
 }
 
-#define ASSERT_RUN_OK(r) ASSERT_EQ((r).code, 0) << test::describe(r)
-
 // A real axis calibration (with its covariance) and an intrinsics file, made
 // by the binary from a simulated oblique sequence.
 void makeCalibrations(const TempDir& d) {

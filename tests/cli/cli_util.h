@@ -17,6 +17,9 @@
   EXPECT_NE(std::string(haystack).find(std::string(needle)), std::string::npos) \
       << "expected to find \"" << (needle) << "\" in \"" << (haystack) << "\""
 
+// The command succeeded; otherwise show its exit code and output.
+#define ASSERT_RUN_OK(r) ASSERT_EQ((r).code, 0) << ::gonio::test::describe(r)
+
 namespace gonio::test {
 
 inline std::string slurp(const std::string& path) {

@@ -30,8 +30,6 @@ RunResult gonio(const TempDir& dir, const std::vector<std::string>& args) {
   return test::runGonio(dir, args);
 }
 
-#define ASSERT_RUN_OK(r) ASSERT_EQ((r).code, 0) << test::describe(r)
-
 // Exactly one error line, naming `file`; exit `code`; `out` not created and
 // no temporary left next to it.
 void expectCleanFailure(const RunResult& r, int code, const std::string& file,

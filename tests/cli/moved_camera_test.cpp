@@ -17,8 +17,6 @@ namespace {
 
 using test::TempDir;
 
-#define ASSERT_RUN_OK(r) ASSERT_EQ((r).code, 0) << test::describe(r)
-
 // `src` with the camera matrix's cx moved by `shift_px`.
 void writeShiftedCalibration(const std::string& src, const std::string& dst, double shift_px) {
   const std::string text = test::slurp(src);

@@ -39,8 +39,11 @@ def wrap_deg(a):
 
 
 def config_text(tmp, port, *, amplitude=15.0, freq=0.2, fps=30, faults="", stale_ms=150,
-                calibration=None, extra_camera="", period_ms=0):
+                calibration=None, extra_camera="", period_ms=0, trajectory=None):
+    """goniod.yaml for one axis on the synthetic camera; `trajectory` (a YAML
+    flow map) replaces the default sine of `amplitude` and `freq`."""
     cal = calibration or SCENE
+    trajectory = trajectory or f"{{kind: sine, amplitude_deg: {amplitude}, frequency_hz: {freq}}}"
     return f"""
 state_dir: {tmp}/state
 stale_timeout_ms: {stale_ms}
@@ -57,7 +60,7 @@ axes:
         grid_step_deg: 0.002
         time_origin: epoch
         render: {{blur_px: 0.8, noise_grey: 1.5}}
-        trajectory: {{kind: sine, amplitude_deg: {amplitude}, frequency_hz: {freq}}}
+        trajectory: {trajectory}
 {extra_camera}
       faults: {{{faults}}}
 outputs:

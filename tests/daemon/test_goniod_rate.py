@@ -21,7 +21,8 @@ import cantools
 from pymodbus.client import ModbusTcpClient
 
 sys.path.insert(0, os.path.dirname(__file__))
-from goniod_harness import DBC, SCENE, Goniod, fail, free_port, read_candump, read_session
+from goniod_harness import (DBC, SCENE, Goniod, config_text, fail, free_port, read_candump,
+                            read_session)
 
 STEPS = [-12.0, 12.0, 0.0]
 HOLD_S = 2.0
@@ -33,32 +34,8 @@ RATE_VALID_REG = 27
 
 def config(tmp, port):
     steps = ", ".join(f"{a:g}" for a in STEPS)
-    return f"""
-state_dir: {tmp}/state
-stale_timeout_ms: 1000
-session_log: {tmp}/session.csv
-axes:
-  - name: rudder
-    calibration: {SCENE}
-    camera:
-      backend: synthetic
-      fps: {FPS}
-      synthetic:
-        scene: {SCENE}
-        mode: grid
-        grid_step_deg: 0.002
-        time_origin: epoch
-        render: {{blur_px: 0.8, noise_grey: 1.5}}
-        trajectory: {{kind: steps, step_angles_deg: [{steps}], hold_s: {HOLD_S}}}
-outputs:
-  can:
-    transport: log
-    log_path: {tmp}/can.log
-  modbus:
-    transport: tcp
-    address: 127.0.0.1
-    port: {port}
-"""
+    return config_text(tmp, port, fps=FPS, stale_ms=1000,
+                       trajectory=f"{{kind: steps, step_angles_deg: [{steps}], hold_s: {HOLD_S}}}")
 
 
 def poll_modbus(port, stop, samples):
