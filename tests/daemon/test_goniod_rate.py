@@ -21,7 +21,7 @@ import cantools
 from pymodbus.client import ModbusTcpClient
 
 sys.path.insert(0, os.path.dirname(__file__))
-from goniod_harness import (DBC, SCENE, Goniod, config_text, fail, free_port, read_candump,
+from goniod_harness import (DBC, Goniod, config_text, fail, free_port, read_candump,
                             read_session)
 
 STEPS = [-12.0, 12.0, 0.0]
