@@ -294,6 +294,28 @@ struct AxisArgs {
   bool strict = false, refine_intrinsics = false, fix_tangential = false, estimate_k3 = false;
 };
 
+// Given intrinsics that fit the axis views clearly worse than the same
+// intrinsics refined on them (where the sequence determines them) are off
+// where these views are, e.g. k3 extrapolated beyond the intrinsics' own
+// views; the angles then carry a scale error (bench/README.md, side view).
+void warnIfGivenIntrinsicsMisfit(const vision::Target& target, const LabeledInput& in, int w, int h,
+                                 const vision::AxisCalibrationOptions& opts,
+                                 vision::AxisCalibrationResult* res) {
+  if (!opts.intrinsics || opts.refine_intrinsics) return;
+  vision::AxisCalibrationOptions refined = opts;
+  refined.refine_intrinsics = true;
+  const auto probe = vision::calibrateAxis(target, in.views, w, h, refined);
+  if (!probe.ok || !(res->rms_px > 1.3 * probe.rms_px && res->rms_px - probe.rms_px > 0.005)) return;
+  char msg[400];
+  std::snprintf(msg, sizeof msg,
+                "the given intrinsics fit these views at %.4f px RMS, refined on them at %.4f px: "
+                "they are off where the board is in these views, and the angles will carry a scale "
+                "error; use --refine-intrinsics, or calibrate intrinsics from views that cover the "
+                "image where the board turns",
+                res->rms_px, probe.rms_px);
+  res->warnings.push_back(msg);
+}
+
 std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   if (auto f = checkSource(a.src)) return f;
   vision::AxisCalibrationOptions opts;
@@ -337,8 +359,9 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   }
   if (const std::string why = opts.validate(); !why.empty()) return usage(why);
   console.info("calibrate: axis bundle adjustment over " + std::to_string(in->views.size()) + " views");
-  const auto res = vision::calibrateAxis(target.value(), in->views, w, h, opts);
+  auto res = vision::calibrateAxis(target.value(), in->views, w, h, opts);
   if (!res.ok) return input(a.src.name() + ": axis calibration failed: " + res.error);
+  warnIfGivenIntrinsicsMisfit(target.value(), in.value(), w, h, opts, &res);
   // A detector numbers the corners from either end; renumbering is routine.
   for (const auto& r : res.relabeled) console.info("calibrate: " + r);
   for (const auto& wmsg : res.warnings) console.warn(wmsg);
