@@ -317,7 +317,11 @@ Table runPoints(double sigma, const Args& a) {
     const AxisCalibrationResult cal = calibrateAxis(truth.target, views, 640, 480);
     if (!cal.ok) continue;
     const AngleEstimator est(cal.calibration, honestyOptions(sigma));
-    const AngleEstimator est_true(truth, honestyOptions(sigma));
+    // The true calibration as one fitted at this noise would report it (its
+    // rms_px feeds the moved-camera test and the corner noise).
+    AxisCalibration truth_seen = truth;
+    truth_seen.rms_px = std::sqrt(2.0) * sigma;
+    const AngleEstimator est_true(truth_seen, honestyOptions(sigma));
     const double sign = signAgainstTruth(cal.calibration, truth);
     ++t.calibrations;
     t.flipped += sign < 0;
