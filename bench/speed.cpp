@@ -42,7 +42,8 @@ std::vector<Eigen::Vector2d> points(const AxisCalibration& c, double theta, doub
 }
 
 void BM_AngleFromPoints(benchmark::State& state) {
-  const AxisCalibration c = scene(640, 480);
+  AxisCalibration c = scene(640, 480);
+  c.rms_px = std::sqrt(2.0) * 0.1;  // as a calibration at the frames' 0.1 px noise reports
   const FrameMeasurer est(c);
   std::mt19937_64 rng(1);
   std::vector<std::vector<Eigen::Vector2d>> frames;
