@@ -287,7 +287,7 @@ void speedTable() {
 const char* const kPhotos[] = {"01", "02", "03", "04", "05", "06", "07",
                                "08", "09", "11", "12", "13", "14"};
 cv::Mat photo(const char* n) {
-  return cv::imread(std::string("/work/shared/data/opencv-left/left") + n + ".jpg",
+  return cv::imread(std::string(GONIO_SOURCE_DIR) + "/tests/data/opencv-left/left" + n + ".jpg",
                     cv::IMREAD_GRAYSCALE);
 }
 

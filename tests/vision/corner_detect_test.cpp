@@ -87,7 +87,7 @@ int spurious(const RenderedFrame& f, const std::vector<Corner>& c) {
   return n;
 }
 
-std::string dataDir() { return "/work/shared/data/opencv-left/"; }
+std::string dataDir() { return std::string(GONIO_SOURCE_DIR) + "/tests/data/opencv-left/"; }
 
 }  // namespace
 
@@ -411,7 +411,7 @@ TEST(DetectBoardLabeled, FindsAllCornersOnRealPhotos) {
     for (const auto& p : b->uv) same += nearest(c, p) < 0.01;
     EXPECT_GE(same, 52) << n;
   }
-  if (missing_files == 13) GTEST_SKIP() << "no photos in " << dataDir();
+  ASSERT_EQ(missing_files, 0) << "photos missing in " << dataDir();
   EXPECT_GE(found, 11);
 }
 

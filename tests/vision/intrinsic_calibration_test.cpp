@@ -440,8 +440,8 @@ TEST(IntrinsicCalibration, BadInputIsAnError) {
 // come from cv::findChessboardCornersSB; our calibration must agree with
 // cv::calibrateCamera on the same points.
 TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
-  const std::filesystem::path dir = "/work/shared/data/opencv-left";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "no real images at " << dir;
+  const std::filesystem::path dir = std::string(GONIO_SOURCE_DIR) + "/tests/data/opencv-left";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << "no real images at " << dir;
   std::vector<std::filesystem::path> files;
   for (const auto& e : std::filesystem::directory_iterator(dir))
     if (e.path().filename().string().rfind("left", 0) == 0 && e.path().extension() == ".jpg")
