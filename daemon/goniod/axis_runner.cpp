@@ -4,6 +4,7 @@
 #include <time.h>
 
 #include <cmath>
+#include <limits>
 
 #include "gonio/vision/rate_filter.h"
 #include "gonio/vision/frame_measurer.h"
@@ -45,7 +46,7 @@ const char* cameraStateName(CameraState s) {
 
 AxisRunner::AxisRunner(int index, AxisConfig config, std::unique_ptr<camera::Camera> camera, Sink sink)
     : index_(index), config_(std::move(config)), camera_(std::move(camera)), sink_(std::move(sink)) {
-  direction_ = config_.direction;
+  tare_.direction = config_.direction;
 }
 
 AxisRunner::~AxisRunner() { stop(); }
@@ -83,8 +84,8 @@ bool AxisRunner::hasCalibration() const {
 }
 
 void AxisRunner::setTare(double tare_deg, int direction) {
-  tare_deg_ = tare_deg;
-  direction_ = direction >= 0 ? 1 : -1;
+  std::lock_guard lock(tare_mu_);
+  tare_ = {tare_deg, direction >= 0 ? 1 : -1};
 }
 
 void AxisRunner::setEnabled(bool e) { enabled_ = e; }
@@ -178,6 +179,8 @@ bool AxisRunner::nextFrame(MeasureState* st, Arrived* a) {
                              : nullptr;
     st->filter.reset();
     st->alarm.reset();
+    mismatch_alarm_ = false;
+    last_raw_deg_ = std::numeric_limits<double>::quiet_NaN();  // of the old calibration
   }
   return true;
 }
@@ -191,15 +194,19 @@ void AxisRunner::measureFrame(MeasureState* st, const camera::Frame& f, bus::Mea
   const vision::AngleResult& r = out.result;
   m->points = static_cast<std::uint16_t>(std::clamp(r.points, 0, 65535));
   m->status = statusBits(r.status);
-  if (st->alarm.update(r.status)) m->status |= bus::kStatusCalibrationMismatch;
-  mismatch_alarm_ = st->alarm.raised();
+  mismatch_alarm_ = st->alarm.update(r.status);
   if (!r.ok()) return;
   st->filter.update(t_s, r.theta_rad, r.sigma_rad);
+  if (st->alarm.raised()) {  // a fit, but the alarm stands: no angle yet
+    m->status &= ~bus::kStatusOk;
+    return;
+  }
   const double raw_deg = r.theta_rad / kDeg;
-  last_raw_deg_ = raw_deg;
-  const int dir = direction_.load();
-  m->valid = !st->alarm.raised();
-  m->angle_deg = vision::wrapAngle(dir * (raw_deg - tare_deg_.load()) * kDeg) / kDeg;
+  last_raw_deg_ = raw_deg;  // "tare here" uses only angles that went out valid
+  const TareSetting t = tare();
+  const int dir = t.direction;
+  m->valid = true;
+  m->angle_deg = vision::wrapAngle(dir * (raw_deg - t.tare_deg) * kDeg) / kDeg;
   if (m->angle_deg == -180.0) m->angle_deg = 180.0;
   m->rate_valid = m->valid && st->filter.converged();  // not at start, after a reload or a jump
   m->rate_deg_s = m->rate_valid ? dir * st->filter.rate() / kDeg : 0.0;
@@ -233,6 +240,8 @@ void AxisRunner::measure() {
     } else {
       measureFrame(&st, f, &m);
     }
+    // The alarm rides on every message of the axis while it stands.
+    if (st.alarm.raised()) m.status |= bus::kStatusCalibrationMismatch;
     m.t_result_mono_ns = monoNs();
     ++measured_;
     sink_(m);

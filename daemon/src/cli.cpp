@@ -437,27 +437,28 @@ std::optional<Failure> measurePointsFile(const MeasureArgs& a, const vision::Fra
   return std::nullopt;
 }
 
-// The moved-camera summary: how many frames the calibration no longer fits,
-// and where goniod's alarm (kAlarmFrames consecutive ones) would have risen.
+// The moved-camera summary: how many frames the calibration does not fit
+// (calibration_mismatch or residual, as goniod's alarm counts them), and where
+// that alarm (kAlarmFrames consecutive ones) would have risen.
 void warnIfCalibrationMisfits(const std::vector<AngleRow>& rows) {
   constexpr int kAlarmFrames = 5;  // goniod's default mismatch_alarm_frames
   vision::MismatchAlarm alarm(kAlarmFrames);
   int misfits = 0;
   std::string first, alarm_at;
   for (const AngleRow& r : rows) {
-    const bool mismatch = r.status == "calibration_mismatch";
+    const bool mismatch = r.status == "calibration_mismatch", residual = r.status == "residual";
     const auto s = mismatch ? vision::AngleStatus::kCalibrationMismatch
-                   : r.status == "residual" ? vision::AngleStatus::kResidual
-                   : r.status == "ok"       ? vision::AngleStatus::kOk
-                                            : vision::AngleStatus::kNoTarget;
-    if (mismatch && misfits++ == 0) first = r.frame;
+                   : residual       ? vision::AngleStatus::kResidual
+                   : r.status == "ok" ? vision::AngleStatus::kOk
+                                      : vision::AngleStatus::kNoTarget;
+    if ((mismatch || residual) && misfits++ == 0) first = r.frame;
     if (alarm.update(s) && alarm_at.empty()) alarm_at = r.frame;
   }
   if (misfits == 0) return;
   std::fprintf(stderr,
                "gonio: warning: the calibration no longer fits the images: %d of %zu frames "
-               "calibration_mismatch (first: %s%s%s); the camera moved, zoomed or rolled since "
-               "calibration, or the lens changed: recalibrate\n",
+               "calibration_mismatch or residual (first: %s%s%s); the camera moved, zoomed or "
+               "rolled since calibration, or the lens changed: recalibrate\n",
                misfits, rows.size(), first.c_str(), alarm_at.empty() ? "" : "; goniod's alarm from ",
                alarm_at.c_str());
 }

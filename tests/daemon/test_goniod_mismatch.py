@@ -55,6 +55,8 @@ def check_alarm_phase(g, tmp, port):
         fail(f"only {len(rows)} measurements in the moved-camera phase")
     if any(r["valid"] for r in rows):
         fail("an angle from the moved camera was published as valid")
+    if any(r["status"] & 1 for r in rows[ALARM_FRAMES - 1:]):
+        fail("a measurement says ok (status bit 0) while the alarm stands")
     first_alarm = next((i for i, r in enumerate(rows) if r["status"] & MISMATCH_BIT), None)
     if first_alarm != ALARM_FRAMES - 1:
         fail(f"alarm bit first at measurement {first_alarm}, expected within {ALARM_FRAMES} frames")

@@ -198,7 +198,8 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
     return cost;
   };
 
-  for (int pass = 0; pass < 3; ++pass) {
+  constexpr int kPasses = 3;  // solves, each but the last followed by an outlier drop
+  for (int pass = 0; pass < kPasses; ++pass) {
     double JtJ = 0, Jtr = 0;
     double cost = cost_at(theta, &JtJ, &Jtr, nullptr);
     for (int it = 0; it < 30; ++it) {
@@ -216,7 +217,9 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
         if (lambda > 1e8) break;
       }
     }
-    // Drop outliers and re-solve (bounded: 3 passes).
+    // Drop outliers and re-solve; the last pass only solves, so the angle
+    // returned is always the one fitted to the points kept.
+    if (pass + 1 == kPasses) break;
     std::vector<double> r2(uv.size(), 0);
     cost_at(theta, nullptr, nullptr, &r2);
     bool dropped = false;

@@ -27,7 +27,7 @@ struct AxisStats {
   std::uint64_t frames = 0;         // delivered by the camera
   std::uint64_t frames_dropped = 0; // dropped by the queue (measurement slower than the camera)
   std::uint64_t measured = 0;       // processed by the measure thread
-  std::uint64_t ok = 0;             // with a valid angle
+  std::uint64_t ok = 0;             // with a valid angle (published as ok)
   std::uint64_t tracked = 0;        // answered by tracking
   std::uint64_t heartbeat = 0;      // measure-loop iterations (watchdog progress)
 };
@@ -49,8 +49,18 @@ class AxisRunner {
   void setEnabled(bool enabled);
   // The last raw (calibration-frame) angle, for "tare here" commands; NaN if none.
   double lastRawAngleDeg() const { return last_raw_deg_.load(); }
-  double tareDeg() const { return tare_deg_.load(); }
-  int direction() const { return direction_.load(); }
+  // Tare and direction are set and read as one pair (a command that changes
+  // both never meets a frame half-way).
+  struct TareSetting {
+    double tare_deg = 0;
+    int direction = 1;
+  };
+  TareSetting tare() const {
+    std::lock_guard lock(tare_mu_);
+    return tare_;
+  }
+  double tareDeg() const { return tare().tare_deg; }
+  int direction() const { return tare().direction; }
   bool enabled() const { return enabled_.load(); }
 
   CameraState cameraState() const { return camera_state_.load(); }
@@ -88,8 +98,8 @@ class AxisRunner {
   std::string camera_error_;
 
   std::atomic<CameraState> camera_state_{CameraState::kStarting};
-  std::atomic<double> tare_deg_{0.0};
-  std::atomic<int> direction_{1};
+  mutable std::mutex tare_mu_;  // guards tare_
+  TareSetting tare_;
   std::atomic<bool> enabled_{true};
   std::atomic<bool> mismatch_alarm_{false};
   std::atomic<double> last_raw_deg_{std::numeric_limits<double>::quiet_NaN()};
