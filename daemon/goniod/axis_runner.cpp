@@ -179,7 +179,6 @@ bool AxisRunner::nextFrame(MeasureState* st, Arrived* a) {
                              : nullptr;
     st->filter.reset();
     st->alarm.reset();
-    mismatch_alarm_ = false;
     last_raw_deg_ = std::numeric_limits<double>::quiet_NaN();  // of the old calibration
   }
   return true;
@@ -194,7 +193,7 @@ void AxisRunner::measureFrame(MeasureState* st, const camera::Frame& f, bus::Mea
   const vision::AngleResult& r = out.result;
   m->points = static_cast<std::uint16_t>(std::clamp(r.points, 0, 65535));
   m->status = statusBits(r.status);
-  mismatch_alarm_ = st->alarm.update(r.status);
+  st->alarm.update(r.status);
   if (!r.ok()) return;
   st->filter.update(t_s, r.theta_rad, r.sigma_rad);
   if (st->alarm.raised()) {  // a fit, but the alarm stands: no angle yet

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <opencv2/imgproc.hpp>
-#include <array>
 #include <cmath>
 #include <limits>
 
@@ -15,7 +14,6 @@ namespace gonio::vision {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
-constexpr int kBins = 361;  // Dong 2015, Algorithm 1: bin k <-> (k - 181) deg, k = 1..361
 
 // Circular distance between two angles (radians), in [0, pi].
 double angleDistance(double a, double b) { return std::abs(wrapAngle(a - b)); }
@@ -290,27 +288,27 @@ bool rivalsAnswer(const AngleResult& rival, const AngleResult& best,
 AngleResult AngleEstimator::gate(AngleEvidence e, const std::vector<Eigen::Vector2d>& uv) const {
   AngleResult& r = e.best;
   if (r.status != AngleStatus::kOk) return r;
-  auto refuse = [&](AngleStatus s) {
+  auto judged = [&](AngleStatus s) {
     r.status = s;
     return r;
   };
-  if (r.points < options_.min_points) return refuse(AngleStatus::kTooFewPoints);
+  if (r.points < options_.min_points) return judged(AngleStatus::kTooFewPoints);
   for (const AngleResult& rival : e.rivals)
     if (rivalsAnswer(rival, r, options_, fitLimitPx(rival.points)))
-      return refuse(AngleStatus::kAmbiguous);
+      return judged(AngleStatus::kAmbiguous);
   // A wrong angle predicts the board where real corners are not matched to it.
-  if (e.inside_fraction < options_.min_inside_fraction) return refuse(AngleStatus::kInconsistent);
+  if (e.inside_fraction < options_.min_inside_fraction) return judged(AngleStatus::kInconsistent);
   r.d_ratio = gridRatio(r, uv);  // Dong 2015, sec. 5.B.1
   if (options_.eligibility_ratio > 0 && r.d_ratio > options_.eligibility_ratio)
-    return refuse(AngleStatus::kIneligible);
+    return judged(AngleStatus::kIneligible);
   // Residuals the calibration's own corner noise cannot explain: whatever
   // their size, the calibration no longer fits (a moved camera gives 0.3-3 px).
-  if (r.rms_px > fitLimitPx(r.points)) return refuse(AngleStatus::kCalibrationMismatch);
+  if (r.rms_px > fitLimitPx(r.points)) return judged(AngleStatus::kCalibrationMismatch);
   // A fit the calibration's noise explains, but too loose to trust (only
   // where the calibration itself was noisier than max_rms_px).
-  if (r.rms_px > options_.max_rms_px) return refuse(AngleStatus::kResidual);
-  if (!(r.sigma_rad <= options_.max_sigma_deg * kDeg)) return refuse(AngleStatus::kUncertain);
-  return refuse(AngleStatus::kOk);
+  if (r.rms_px > options_.max_rms_px) return judged(AngleStatus::kResidual);
+  if (!(r.sigma_rad <= options_.max_sigma_deg * kDeg)) return judged(AngleStatus::kUncertain);
+  return judged(AngleStatus::kOk);
 }
 
 AngleResult AngleEstimator::estimateLabeled(const std::vector<Eigen::Vector2d>& uv,
@@ -322,9 +320,9 @@ AngleResult AngleEstimator::estimateLabeled(const std::vector<Eigen::Vector2d>& 
   for (int id : ids) usable += id >= 0;
   e.inside_fraction = usable > 0 ? static_cast<double>(e.best.points) / usable : 1.0;
   // Every labeled point is inside the predicted board, so a labeling shifted
-  // by one column or row competes only through its fit.
-  // Only shifts the board's geometry allows at this noise are worth a try
-  // (a generous factor: a partial view can hide part of the misfit).
+  // by one column or row competes only through its fit; only the shifts the
+  // board's geometry allows at this noise are tried (a generous factor: a
+  // partial view can hide part of the misfit).
   e.rivals = gridShifts(e.best, uv, false, 20 * fitLimitPx(e.best.points));
   return gate(std::move(e), uv);
 }
@@ -333,13 +331,13 @@ AngleResult AngleEstimator::estimateLabeled(const std::vector<Eigen::Vector2d>& 
 // corner within a third of the local grid spacing, one-to-one, then refine.
 // Recovers points the circle score rejected and is immune to its ambiguity
 // where many target points share a radius.
-AngleResult AngleEstimator::rematchAt(const std::vector<Eigen::Vector2d>& uv, double theta) const {
-  const int n_targets = static_cast<int>(P_w0_.size());
-  const std::vector<Eigen::Vector2d> pred = predict(theta);
+std::vector<int> matchToPrediction(const std::vector<Eigen::Vector2d>& uv,
+                                   const std::vector<Eigen::Vector2d>& pred, int cols,
+                                   double spacing_divisor) {
+  const int n_targets = static_cast<int>(pred.size());
   std::vector<int> ids(uv.size(), -1);
   std::vector<double> d2best(n_targets, std::numeric_limits<double>::infinity());
   std::vector<int> owner(n_targets, -1);
-  const int cols = calib_.target.cols;
   for (size_t j = 0; j < uv.size(); ++j) {
     int bt = -1;
     double bd = std::numeric_limits<double>::infinity();
@@ -349,14 +347,18 @@ AngleResult AngleEstimator::rematchAt(const std::vector<Eigen::Vector2d>& uv, do
     }
     if (bt < 0) continue;
     const int nb = (bt % cols + 1 < cols) ? bt + 1 : bt - 1;  // local spacing at bt
-    const double spacing = (pred[nb] - pred[bt]).norm();
-    if (bd > (spacing / 3) * (spacing / 3)) continue;
+    const double reach = (pred[nb] - pred[bt]).norm() / spacing_divisor;
+    if (bd > reach * reach) continue;
     if (bd < d2best[bt]) {
       if (owner[bt] >= 0) ids[owner[bt]] = -1;
       d2best[bt] = bd, owner[bt] = static_cast<int>(j), ids[j] = bt;
     }
   }
-  return refine(uv, ids, theta);
+  return ids;
+}
+
+AngleResult AngleEstimator::rematchAt(const std::vector<Eigen::Vector2d>& uv, double theta) const {
+  return refine(uv, matchToPrediction(uv, predict(theta), calib_.target.cols, 3), theta);
 }
 
 // Of the image points inside the outline of the board predicted at r's angle,

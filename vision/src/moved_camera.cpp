@@ -13,27 +13,6 @@
 namespace gonio::vision {
 namespace {
 
-// Nearest predicted corner within half the local spacing, one-to-one.
-std::vector<int> matchToPrediction(const std::vector<Eigen::Vector2d>& uv,
-                                   const std::vector<Eigen::Vector2d>& pred, int cols) {
-  const int n = static_cast<int>(pred.size());
-  std::vector<int> ids(uv.size(), -1), owner(n, -1);
-  std::vector<double> best(n, std::numeric_limits<double>::infinity());
-  for (size_t j = 0; j < uv.size(); ++j) {
-    int bt = -1;
-    double bd = std::numeric_limits<double>::infinity();
-    for (int t = 0; t < n; ++t)
-      if (const double d = (pred[t] - uv[j]).squaredNorm(); d < bd) bd = d, bt = t;
-    if (bt < 0) continue;
-    const int nb = (bt % cols + 1 < cols) ? bt + 1 : bt - 1;
-    const double half = 0.5 * (pred[nb] - pred[bt]).norm();
-    if (bd > half * half || bd >= best[bt]) continue;
-    if (owner[bt] >= 0) ids[owner[bt]] = -1;
-    best[bt] = bd, owner[bt] = static_cast<int>(j), ids[j] = bt;
-  }
-  return ids;
-}
-
 struct SimilarityFit {
   double theta = 0;
   double rms_px = std::numeric_limits<double>::infinity();        // with the similarity
@@ -89,7 +68,7 @@ AngleResult probeMovedCamera(const AngleEstimator& est, const std::vector<Eigen:
   AngleResult out;
   out.status = AngleStatus::kTooFewPoints;
   const std::vector<int> ids =
-      matchToPrediction(uv, est.predict(theta0), est.calibration().target.cols);
+      matchToPrediction(uv, est.predict(theta0), est.calibration().target.cols, 2);
   int matched = 0;
   for (int id : ids) matched += id >= 0;
   // Enough of the board that a five-parameter fit means something.

@@ -69,8 +69,6 @@ class AxisRunner {
   const AxisConfig& config() const { return config_; }
   int index() const { return index_; }
   bool hasCalibration() const;
-  // The CalibrationMismatch alarm (config mismatch_alarm_frames) is raised.
-  bool mismatchAlarm() const { return mismatch_alarm_.load(); }
 
  private:
   struct Arrived {
@@ -101,7 +99,6 @@ class AxisRunner {
   mutable std::mutex tare_mu_;  // guards tare_
   TareSetting tare_;
   std::atomic<bool> enabled_{true};
-  std::atomic<bool> mismatch_alarm_{false};
   std::atomic<double> last_raw_deg_{std::numeric_limits<double>::quiet_NaN()};
   std::atomic<std::uint64_t> frames_{0}, dropped_{0}, measured_{0}, ok_{0}, tracked_{0}, heartbeat_{0};
 };

@@ -148,6 +148,13 @@ class AngleEstimator {
   double insideFraction(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const;
 };
 
+// Each image point to its nearest predicted corner (`pred`, target id order,
+// `cols` per row) within the local grid spacing / spacing_divisor, one-to-one:
+// of two points near one corner the nearer keeps it. Ids per point, -1 none.
+std::vector<int> matchToPrediction(const std::vector<Eigen::Vector2d>& uv,
+                                   const std::vector<Eigen::Vector2d>& pred, int cols,
+                                   double spacing_divisor);
+
 // The moved-camera probe (moved_camera.cpp): the corners `uv` matched to the
 // board predicted at theta0, then fitted with the angle and a similarity of
 // the image (shift, roll, zoom). kCalibrationMismatch where the similarity
