@@ -182,7 +182,9 @@ int main(int argc, char** argv) {
         // keeps a 0.5 deg error beyond 4 sigma.
         eo.max_sigma_deg = 90;  // gate applied below, so both views come from one run
         eo.outlier_px = 3 + 4 * sigma;
-        const FrameMeasurer est(cal.calibration, {eo});
+        FrameMeasurerOptions fo;
+        fo.estimator = eo;
+        const FrameMeasurer est(cal.calibration, fo);
         double e = 0;
         std::chrono::duration<double, std::micro> est_time{0};
         for (int k = 0; k < 100; ++k) {

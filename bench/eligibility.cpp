@@ -34,7 +34,9 @@ int main(int argc, char** argv) {
     AngleEstimatorOptions o;
     o.eligibility_ratio = 0;  // off: we are measuring what it should be
     o.max_sigma_deg = 1;
-    const FrameMeasurer est(c, {o});
+    FrameMeasurerOptions fo;
+    fo.estimator = o;
+    const FrameMeasurer est(c, fo);
     std::uniform_real_distribution<double> U(-89, 89);
     for (int k = 0; k < frames; ++k) {
       const double th = U(rng);

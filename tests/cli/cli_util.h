@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -32,6 +33,28 @@ inline std::string slurp(const std::string& path) {
 inline void spit(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;
+}
+
+// The text of a cv::FileStorage file with element `index` of the data list of
+// matrix node `node` moved by `delta` (e.g. a calibration's cx or k1, to make
+// a camera that moved or a lens model that is off); empty if there is none.
+inline std::string withMatrixElementShifted(const std::string& text, const std::string& node,
+                                            size_t index, double delta) {
+  const size_t at = text.find(node + ":");
+  if (at == std::string::npos) return {};
+  const size_t open = text.find('[', text.find("data:", at));
+  const size_t close = open == std::string::npos ? open : text.find(']', open);
+  if (close == std::string::npos) return {};
+  std::vector<std::string> items;
+  std::istringstream list(text.substr(open + 1, close - open - 1));
+  for (std::string item; std::getline(list, item, ',');) items.push_back(item);
+  if (index >= items.size()) return {};
+  std::ostringstream v;
+  v << std::setprecision(17) << std::stod(items[index]) + delta;
+  items[index] = " " + v.str();
+  std::string joined;
+  for (size_t i = 0; i < items.size(); ++i) joined += (i ? "," : "") + items[i];
+  return text.substr(0, open + 1) + joined + text.substr(close);
 }
 
 inline std::vector<std::string> lines(const std::string& text) {

@@ -6,24 +6,12 @@
 
 #include <gtest/gtest.h>
 
-#include <regex>
-
 #include "cli_util.h"
 
 namespace gonio::app {
 namespace {
 
 using test::TempDir;
-
-// `src` with the first distortion coefficient (k1) changed by `dk1`.
-void writeWrongK1(const std::string& src, const std::string& dst, double dk1) {
-  const std::string text = test::slurp(src);
-  const std::regex k1(R"((distortion_coefficients:[\s\S]*?data:\s*\[\s*)([^,]+),)");
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(text, m, k1)) << src;
-  const double v = std::stod(m[2].str()) + dk1;
-  test::spit(dst, m.prefix().str() + m[1].str() + std::to_string(v) + "," + m.suffix().str());
-}
 
 TEST(IntrinsicsMisfit, GivenIntrinsicsOffWhereTheBoardTurnsAreWarnedAbout) {
   TempDir d;
@@ -36,7 +24,11 @@ TEST(IntrinsicsMisfit, GivenIntrinsicsOffWhereTheBoardTurnsAreWarnedAbout) {
   ASSERT_RUN_OK(good);
   EXPECT_EQ(good.err.find("the given intrinsics fit these views"), std::string::npos) << good.err;
 
-  writeWrongK1(d / "sim/truth_axis.yaml", d / "wrong.yaml", 0.03);
+  // k1, the first distortion coefficient, off by 0.03.
+  const std::string wrong = test::withMatrixElementShifted(
+      test::slurp(d / "sim/truth_axis.yaml"), "distortion_coefficients", 0, 0.03);
+  ASSERT_FALSE(wrong.empty());
+  test::spit(d / "wrong.yaml", wrong);
   const auto bad = test::runGonio(d, {"calibrate", "axis", "--target", "sim/target.yaml",
                                       "--intrinsics", "wrong.yaml", "--points",
                                       "sim/calib_points.csv", "--out", "bad.yaml"});

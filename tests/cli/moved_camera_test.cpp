@@ -7,8 +7,6 @@
 
 #include <gtest/gtest.h>
 
-#include <regex>
-
 #include "cli_util.h"
 #include "gonio/app/csv_files.h"
 
@@ -17,24 +15,16 @@ namespace {
 
 using test::TempDir;
 
-// `src` with the camera matrix's cx moved by `shift_px`.
-void writeShiftedCalibration(const std::string& src, const std::string& dst, double shift_px) {
-  const std::string text = test::slurp(src);
-  const std::regex data(R"((camera_matrix:[\s\S]*?data:\s*\[\s*)([^,]+),\s*([^,]+),\s*([^,]+),)");
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(text, m, data)) << src;
-  const double cx = std::stod(m[4].str()) + shift_px;
-  const std::string replaced = m[1].str() + m[2].str() + ", " + m[3].str() + ", " +
-                               std::to_string(cx) + ",";
-  test::spit(dst, m.prefix().str() + replaced + m.suffix().str());
-}
-
 TEST(MovedCamera, EveryFrameIsCalibrationMismatchWithOneWarning) {
   TempDir d;
   ASSERT_RUN_OK(test::runGonio(d, {"simulate", "--out", "sim", "--placement", "oblique",
                                    "--frames", "8", "--calibration-frames", "3", "--seed", "3",
                                    "--quiet"}));
-  writeShiftedCalibration(d / "sim/truth_axis.yaml", d / "moved.yaml", 2.0);
+  // cx is element 2 of the camera matrix.
+  const std::string moved_text =
+      test::withMatrixElementShifted(test::slurp(d / "sim/truth_axis.yaml"), "camera_matrix", 2, 2.0);
+  ASSERT_FALSE(moved_text.empty());
+  test::spit(d / "moved.yaml", moved_text);
   const auto moved = test::runGonio(d, {"measure", "--calibration", "moved.yaml", "--images",
                                         "sim/test", "--out", "moved.csv", "--quiet"});
   ASSERT_RUN_OK(moved);
