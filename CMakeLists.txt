@@ -33,6 +33,8 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
 add_subdirectory(vision)
+add_subdirectory(io)
+add_subdirectory(cli)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
 add_subdirectory(systemd)

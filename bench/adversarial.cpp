@@ -14,7 +14,7 @@
 // fault affects; expect = the statuses allowed on that frame, '|'-separated (a frame whose
 // list lacks `ok` must be refused with one of them).
 //
-// Only the rendering lives here (vision::renderTarget and the placements of app::makeScene);
+// Only the rendering lives here (vision::renderTarget and the placements of cli::makeScene);
 // the measurement goes through the command line as a user runs it.
 //
 //   adversarial --out DIR [--size WxH] [--frames N] [--calib-frames M] [--scenes a,b,...]

@@ -18,14 +18,14 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/scenes.h"
-#include "gonio/app/target_file.h"
+#include "gonio/cli/scenes.h"
+#include "gonio/io/target_file.h"
 #include "gonio/vision/render.h"
 
 namespace gonio::bench {
 
 namespace fs = std::filesystem;
-using gonio::app::ScenePreset;
+using gonio::cli::ScenePreset;
 using gonio::vision::CameraIntrinsics;
 using gonio::vision::Target;
 constexpr double kDeg = M_PI / 180.0;
@@ -240,7 +240,7 @@ inline void writeRig(const Rig& rig, const Options& o) {
     writeImage(dir / "calib" / (frameName('c', int(i), 2) + ".png"),
                renderFrame(f, rig, o, rig.seed * 7919 + i));
   }
-  if (auto st = gonio::app::writeTargetFile((dir / "target.yaml").string(), rig.preset.target);
+  if (auto st = gonio::io::writeTargetFile((dir / "target.yaml").string(), rig.preset.target);
       !st)
     throw std::runtime_error(st.error());
 }
@@ -270,7 +270,7 @@ inline void writeScene(const Scene& sc, const Rig& rig, const Options& o) {
 
 inline Rig makeRig(const std::string& name, const std::string& placement, const Options& o,
                    std::uint64_t seed, const std::string& distortion = "mild") {
-  auto s = gonio::app::makeScene(placement, gonio::app::nominalTarget(), distortion, o.width,
+  auto s = gonio::cli::makeScene(placement, gonio::cli::nominalTarget(), distortion, o.width,
                                  o.height);
   if (!s) throw std::runtime_error(s.error());
   Rig rig{name, s.value(), {0.0}, seed};

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/scenes.h"
+#include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  auto scene = app::makeScene("dong", app::nominalTarget());
+  auto scene = cli::makeScene("dong", cli::nominalTarget());
   if (!scene) {
     std::fprintf(stderr, "dong_accuracy: %s\n", scene.error().c_str());
     return 1;

@@ -9,7 +9,7 @@
 #include <random>
 #include <string>
 
-#include "gonio/app/scenes.h"
+#include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/corner_detect.h"
@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   int total = 0;
   std::mt19937_64 rng(5);
   for (const char* placement : {"edge-on", "oblique"}) {
-    auto s = app::makeScene(placement, app::nominalTarget(), "mild");
+    auto s = cli::makeScene(placement, cli::nominalTarget(), "mild");
     const AxisCalibration c{s->camera, s->target, s->axis};
     AngleEstimatorOptions o;
     o.eligibility_ratio = 0;  // off: we are measuring what it should be

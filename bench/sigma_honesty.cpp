@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/scenes.h"
+#include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/axis_calibration.h"
 #include "gonio/vision/corner_detect.h"
@@ -165,7 +165,7 @@ RenderOptions renderOptions(const ImageConfig& c, std::mt19937_64& rng, std::uin
 
 // Calibration from 12 rendered frames: the reference at 0, the others
 // stratified over the preset's calibration range (as `gonio simulate`).
-std::optional<AxisCalibration> calibrateFromImages(const app::ScenePreset& s,
+std::optional<AxisCalibration> calibrateFromImages(const cli::ScenePreset& s,
                                                    const ImageConfig& c, std::mt19937_64& rng,
                                                    std::uint64_t seed) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -200,7 +200,7 @@ std::optional<AxisCalibration> calibrateFromImages(const app::ScenePreset& s,
 Table runImages(const ImageConfig& c, const Args& a) {
   Table t;
   for (int seed = 1; seed <= a.seeds; ++seed) {
-    auto scene = app::makeScene(c.placement, app::nominalTarget(), c.distortion, 640, 480);
+    auto scene = cli::makeScene(c.placement, cli::nominalTarget(), c.distortion, 640, 480);
     if (!scene) {
       std::fprintf(stderr, "%s\n", scene.error().c_str());
       return t;
@@ -242,7 +242,7 @@ struct BiasRow {
 
 BiasRow runBias(const ImageConfig& c) {
   BiasRow row;
-  auto scene = app::makeScene(c.placement, app::nominalTarget(), c.distortion, 640, 480);
+  auto scene = cli::makeScene(c.placement, cli::nominalTarget(), c.distortion, 640, 480);
   if (!scene) return row;
   const AxisCalibration truth{scene->camera, scene->target, scene->axis};
   const AngleEstimator est(truth, honestyOptions(0));
@@ -297,7 +297,7 @@ std::vector<Eigen::Vector2d> projectAll(const AxisCalibration& c, double theta) 
 
 Table runPoints(double sigma, const Args& a) {
   Table t;
-  auto scene = app::makeScene("dong", app::nominalTarget());
+  auto scene = cli::makeScene("dong", cli::nominalTarget());
   if (!scene) return t;
   const AxisCalibration truth{scene->camera, scene->target, scene->axis};
   std::uniform_real_distribution<double> U(scene->calib_min_deg, scene->calib_max_deg);

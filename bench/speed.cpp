@@ -10,7 +10,7 @@
 #include <opencv2/core.hpp>
 #include <random>
 
-#include "gonio/app/scenes.h"
+#include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
@@ -25,7 +25,7 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 AxisCalibration scene(int width, int height) {
-  auto s = app::makeScene("dong", app::nominalTarget(), "mild", width, height);
+  auto s = cli::makeScene("dong", cli::nominalTarget(), "mild", width, height);
   if (!s) std::abort();
   return {s->camera, s->target, s->axis};
 }

@@ -24,7 +24,7 @@ endforeach()
 file(GLOB GONIO_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cpp)
 foreach(src ${GONIO_CLI_TESTS})
   get_filename_component(n ${src} NAME_WE)
-  gonio_add_test(cli_${n} SOURCES ${src} LIBS gonio::vision gonio::app opencv_imgcodecs)
+  gonio_add_test(cli_${n} SOURCES ${src} LIBS gonio::vision gonio::cli opencv_imgcodecs)
   add_dependencies(cli_${n} gonio)
 endforeach()
 

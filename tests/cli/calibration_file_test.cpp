@@ -13,11 +13,13 @@
 #include <map>
 
 #include "cli_util.h"
-#include "gonio/app/calibration_file.h"
-#include "gonio/app/csv_files.h"
-#include "gonio/app/scenes.h"
+#include "gonio/io/calibration_file.h"
+#include "gonio/io/csv_files.h"
+#include "gonio/cli/scenes.h"
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 namespace {
 
 namespace fs = std::filesystem;
@@ -308,4 +310,4 @@ TEST(SignRule, ReverseDirectionNegatesTheAnglesAndIsRecorded) {
 }
 
 }  // namespace
-}  // namespace gonio::app
+}  // namespace gonio::cli

@@ -14,10 +14,12 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli_util.h"
-#include "gonio/app/calibration_file.h"
-#include "gonio/app/csv_files.h"
+#include "gonio/io/calibration_file.h"
+#include "gonio/io/csv_files.h"
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 namespace {
 
 namespace fs = std::filesystem;
@@ -551,4 +553,4 @@ TEST(Contract, HelpDocumentsEveryOptionWithDefaults) {
 }
 
 }  // namespace
-}  // namespace gonio::app
+}  // namespace gonio::cli

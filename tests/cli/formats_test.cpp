@@ -5,14 +5,16 @@
 #include <filesystem>
 
 #include "cli_util.h"
-#include "gonio/app/atomic_file.h"
-#include "gonio/app/calibration_file.h"
-#include "gonio/app/csv_files.h"
-#include "gonio/app/report.h"
-#include "gonio/app/scenes.h"
-#include "gonio/app/target_file.h"
+#include "gonio/io/atomic_file.h"
+#include "gonio/io/calibration_file.h"
+#include "gonio/io/csv_files.h"
+#include "gonio/cli/report.h"
+#include "gonio/cli/scenes.h"
+#include "gonio/io/target_file.h"
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 namespace {
 
 using test::slurp;
@@ -553,4 +555,4 @@ TEST(Report, WrapsErrorsAndCountsOkButWrong) {
 }
 
 }  // namespace
-}  // namespace gonio::app
+}  // namespace gonio::cli

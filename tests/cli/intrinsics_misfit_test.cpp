@@ -8,7 +8,8 @@
 
 #include "cli_util.h"
 
-namespace gonio::app {
+namespace gonio::cli {
+
 namespace {
 
 using test::TempDir;
@@ -39,4 +40,4 @@ TEST(IntrinsicsMisfit, GivenIntrinsicsOffWhereTheBoardTurnsAreWarnedAbout) {
 }
 
 }  // namespace
-}  // namespace gonio::app
+}  // namespace gonio::cli

@@ -8,9 +8,11 @@
 #include <gtest/gtest.h>
 
 #include "cli_util.h"
-#include "gonio/app/csv_files.h"
+#include "gonio/io/csv_files.h"
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 namespace {
 
 using test::TempDir;
@@ -48,4 +50,4 @@ TEST(MovedCamera, EveryFrameIsCalibrationMismatchWithOneWarning) {
 }
 
 }  // namespace
-}  // namespace gonio::app
+}  // namespace gonio::cli

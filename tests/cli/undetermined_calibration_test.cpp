@@ -9,11 +9,13 @@
 #include <limits>
 
 #include "cli_util.h"
-#include "gonio/app/calibration_file.h"
-#include "gonio/app/scenes.h"
+#include "gonio/io/calibration_file.h"
+#include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 namespace {
 
 using test::slurp;
@@ -89,4 +91,4 @@ TEST(UndeterminedCalibration, NanAndInfiniteCovariancesAreRefused) {
 }
 
 }  // namespace
-}  // namespace gonio::app
+}  // namespace gonio::cli

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/result.h"
+#include "gonio/io/result.h"
 #include "gonio/bus/can/candump_log.h"
 #include "gonio/bus/can/encoder.h"
 #include "gonio/bus/modbus/modbus_server.h"
@@ -58,6 +58,6 @@ struct DaemonConfig {
   ModbusOutputConfig modbus;
 };
 
-app::Result<DaemonConfig> loadConfig(const std::string& path);
+io::Result<DaemonConfig> loadConfig(const std::string& path);
 
 }  // namespace gonio::daemon

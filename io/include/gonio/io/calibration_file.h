@@ -38,11 +38,11 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/result.h"
+#include "gonio/io/result.h"
 #include "gonio/vision/axis_model.h"
 #include "gonio/vision/robust_loss.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 struct CalibrationProvenance {
   std::string calibration_time;  // ISO 8601 UTC
@@ -97,4 +97,4 @@ Result<CalibrationFile> parseCalibrationText(const std::string& text, const std:
 // As readCalibrationFile, and the axis nodes must be there.
 Result<CalibrationFile> readAxisCalibrationFile(const std::string& path);
 
-}  // namespace gonio::app
+}  // namespace gonio::io

@@ -27,10 +27,10 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/result.h"
+#include "gonio/io/result.h"
 #include "gonio/vision/axis_model.h"
 
-namespace gonio::app {
+namespace gonio::cli {
 
 struct ScenePreset {
   std::string name;
@@ -46,8 +46,8 @@ std::vector<std::string> distortionNames();  // none, mild, strong
 vision::Target nominalTarget();              // 6 x 8, 30 mm
 
 // `width` x `height` image (0, 0 = the preset's 640 x 480).
-Result<ScenePreset> makeScene(const std::string& placement, const vision::Target& target,
+io::Result<ScenePreset> makeScene(const std::string& placement, const vision::Target& target,
                               const std::string& distortion = "none", int width = 0,
                               int height = 0);
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

@@ -1,4 +1,4 @@
-#include "gonio/app/target_file.h"
+#include "gonio/io/target_file.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -6,9 +6,9 @@
 #include <set>
 #include <sstream>
 
-#include "gonio/app/atomic_file.h"
+#include "gonio/io/atomic_file.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 const char* targetTypeName(vision::Target::Type type) {
   switch (type) {
@@ -113,4 +113,4 @@ Status writeTargetFile(const std::string& path, const vision::Target& target) {
   return writeFileAtomically(path, targetYaml(target));
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::io

@@ -1,8 +1,10 @@
-#include "gonio/app/scenes.h"
+#include "gonio/cli/scenes.h"
 
 #include <cmath>
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 
 namespace {
 
@@ -138,4 +140,4 @@ Result<ScenePreset> makeScene(const std::string& placement, const vision::Target
   return s;
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

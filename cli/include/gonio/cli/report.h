@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/csv_files.h"
+#include "gonio/io/csv_files.h"
 
-namespace gonio::app {
+namespace gonio::cli {
 
 struct AccuracyRow {
   std::string label;       // "unoccluded", "occluded", "all"
@@ -26,8 +26,8 @@ struct AccuracyReport {
 };
 
 // Errors wrapped over the circle. Groups by `occluded` when the truth has it.
-AccuracyReport compareToTruth(const std::vector<TruthRow>& truth,
-                              const std::vector<AngleRow>& angles, double wrong_deg = 0.5);
+AccuracyReport compareToTruth(const std::vector<io::TruthRow>& truth,
+                              const std::vector<io::AngleRow>& angles, double wrong_deg = 0.5);
 std::string formatAccuracyTable(const AccuracyReport& report);
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

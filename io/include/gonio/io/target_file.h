@@ -9,10 +9,10 @@
 
 #include <string>
 
-#include "gonio/app/result.h"
+#include "gonio/io/result.h"
 #include "gonio/vision/target.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 Result<vision::Target> readTargetFile(const std::string& path);
 // Same rules, from text; `name` is used in messages in place of the path.
@@ -23,4 +23,4 @@ Status writeTargetFile(const std::string& path, const vision::Target& target);
 
 const char* targetTypeName(vision::Target::Type type);  // "checkerboard"
 
-}  // namespace gonio::app
+}  // namespace gonio::io

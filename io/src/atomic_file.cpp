@@ -1,4 +1,4 @@
-#include "gonio/app/atomic_file.h"
+#include "gonio/io/atomic_file.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -11,7 +11,7 @@
 #include <sstream>
 #include <vector>
 
-namespace gonio::app {
+namespace gonio::io {
 namespace fs = std::filesystem;
 
 namespace {
@@ -94,4 +94,4 @@ Result<std::string> readWholeFile(const std::string& path) {
   return ss.str();
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::io

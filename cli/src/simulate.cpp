@@ -1,4 +1,4 @@
-#include "gonio/app/simulate.h"
+#include "gonio/cli/simulate.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,13 +6,15 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
-#include "gonio/app/atomic_file.h"
-#include "gonio/app/calibration_file.h"
-#include "gonio/app/csv_files.h"
-#include "gonio/app/target_file.h"
+#include "gonio/io/atomic_file.h"
+#include "gonio/io/calibration_file.h"
+#include "gonio/io/csv_files.h"
+#include "gonio/io/target_file.h"
 #include "gonio/vision/render.h"
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 
 namespace fs = std::filesystem;
 
@@ -229,4 +231,4 @@ Status simulate(const SimulateOptions& o, const ProgressFn& progress) {
   return okStatus();
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

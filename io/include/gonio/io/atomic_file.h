@@ -6,9 +6,9 @@
 
 #include <string>
 
-#include "gonio/app/result.h"
+#include "gonio/io/result.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 // On failure nothing is left behind (the temporary file is removed) and the
 // message names `path`.
@@ -21,4 +21,4 @@ constexpr unsigned long long kMaxInputFileBytes = 1ull << 30;  // 1 GiB
 // larger than kMaxInputFileBytes).
 Result<std::string> readWholeFile(const std::string& path);
 
-}  // namespace gonio::app
+}  // namespace gonio::io

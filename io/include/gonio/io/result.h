@@ -7,7 +7,7 @@
 #include <string>
 #include <utility>
 
-namespace gonio::app {
+namespace gonio::io {
 
 struct Error {
   std::string message;
@@ -36,4 +36,4 @@ struct Ok {};
 using Status = Result<Ok>;
 inline Status okStatus() { return Ok{}; }
 
-}  // namespace gonio::app
+}  // namespace gonio::io

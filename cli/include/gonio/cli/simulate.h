@@ -15,10 +15,10 @@
 #include <optional>
 #include <string>
 
-#include "gonio/app/result.h"
-#include "gonio/app/scenes.h"
+#include "gonio/io/result.h"
+#include "gonio/cli/scenes.h"
 
-namespace gonio::app {
+namespace gonio::cli {
 
 struct SimulateOptions {
   std::string out_dir;
@@ -47,6 +47,6 @@ struct SimulateOptions {
 // `progress(done, total, item)` is called once per frame written.
 using ProgressFn = std::function<void(int done, int total, const std::string& item)>;
 
-Status simulate(const SimulateOptions& options, const ProgressFn& progress = {});
+io::Status simulate(const SimulateOptions& options, const ProgressFn& progress = {});
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

@@ -2,7 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "gonio/app/calibration_file.h"
+#include "gonio/io/calibration_file.h"
 
 #include <filesystem>
 #include <regex>
@@ -13,7 +13,7 @@ namespace gonio::daemon {
 namespace {
 
 namespace fs = std::filesystem;
-using app::Error;
+using io::Error;
 
 // A YAML mapping read key by key: every problem is recorded with its key path;
 // keys nobody asked for are errors too (a typo must not pass silently).
@@ -155,7 +155,7 @@ void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::st
 
 }  // namespace
 
-app::Result<DaemonConfig> loadConfig(const std::string& path) {
+io::Result<DaemonConfig> loadConfig(const std::string& path) {
   DaemonConfig cfg;
   std::error_code ec;
   const fs::path abs = fs::absolute(path, ec);
@@ -212,7 +212,7 @@ app::Result<DaemonConfig> loadConfig(const std::string& path) {
           // describes (the truth); load it now so validation sees it.
           if (a.scene_path.empty()) {
             errors.push_back(p + ".camera.synthetic.scene: is required for the synthetic camera (an axis calibration file describing the scene)");
-          } else if (auto f = app::readAxisCalibrationFile(a.scene_path); !f) {
+          } else if (auto f = io::readAxisCalibrationFile(a.scene_path); !f) {
             errors.push_back(p + ".camera.synthetic.scene: " + f.error());
           } else {
             a.camera.synthetic.camera = f->camera;

@@ -4,7 +4,7 @@
 // arguments, unknown --loss / --placement ...).
 #pragma once
 
-namespace gonio::app {
+namespace gonio::cli {
 
 constexpr int kExitOk = 0;
 constexpr int kExitInput = 1;
@@ -12,4 +12,4 @@ constexpr int kExitUsage = 2;
 
 int runGonio(int argc, char** argv);
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

@@ -1,11 +1,13 @@
-#include "gonio/app/report.h"
+#include "gonio/cli/report.h"
 
 #include <cmath>
 #include <cstdio>
 #include <set>
 #include <unordered_map>
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 
 AccuracyReport compareToTruth(const std::vector<TruthRow>& truth,
                               const std::vector<AngleRow>& angles, double wrong_deg) {
@@ -90,4 +92,4 @@ std::string formatAccuracyTable(const AccuracyReport& rep) {
   return s;
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

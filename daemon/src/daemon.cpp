@@ -22,8 +22,8 @@
 #include <sstream>
 #include <vector>
 
-#include "gonio/app/atomic_file.h"
-#include "gonio/app/calibration_file.h"
+#include "gonio/io/atomic_file.h"
+#include "gonio/io/calibration_file.h"
 #include "gonio/bus/can/socketcan.h"
 #include "gonio/camera/factory.h"
 #include "gonio/daemon/axis_runner.h"
@@ -41,19 +41,19 @@ void logLine(const std::string& s) {
 }
 
 // Loads and checks an axis calibration for `axis`; the message names the file.
-app::Result<std::shared_ptr<const vision::AxisCalibration>> loadCalibration(const AxisConfig& axis) {
-  auto f = app::readAxisCalibrationFile(axis.calibration_path);
-  if (!f) return app::Error{f.error()};
+io::Result<std::shared_ptr<const vision::AxisCalibration>> loadCalibration(const AxisConfig& axis) {
+  auto f = io::readAxisCalibrationFile(axis.calibration_path);
+  if (!f) return io::Error{f.error()};
   auto c = std::make_shared<vision::AxisCalibration>(f->axisCalibration());
   if (axis.camera.backend == "synthetic") {
     const auto& sc = axis.camera.synthetic;
     if (sc.camera.width != c->camera.width || sc.camera.height != c->camera.height)
-      return app::Error{axis.calibration_path + ": calibration is for " + std::to_string(c->camera.width) +
+      return io::Error{axis.calibration_path + ": calibration is for " + std::to_string(c->camera.width) +
                         "x" + std::to_string(c->camera.height) + " images, the camera gives " +
                         std::to_string(sc.camera.width) + "x" + std::to_string(sc.camera.height)};
     const vision::Target& t = sc.target;
     if (t.cols != c->target.cols || t.rows != c->target.rows || t.square_mm != c->target.square_mm)
-      return app::Error{axis.calibration_path + ": calibration is for a " + std::to_string(c->target.cols) +
+      return io::Error{axis.calibration_path + ": calibration is for a " + std::to_string(c->target.cols) +
                         " x " + std::to_string(c->target.rows) + " target, the scene shows " +
                         std::to_string(t.cols) + " x " + std::to_string(t.rows)};
   }
@@ -94,7 +94,7 @@ void saveState(const DaemonConfig& cfg, const AxisConfig& a, const AxisSettingsS
   o << "# goniod axis state: written by goniod, survives restarts\n"
     << "tare_deg: " << s.tare_deg << "\ndirection: " << s.direction
     << "\nenabled: " << (s.enabled ? "true" : "false") << "\n";
-  if (auto st = app::writeFileAtomically(statePath(cfg, a), o.str()); !st)
+  if (auto st = io::writeFileAtomically(statePath(cfg, a), o.str()); !st)
     logLine(st.error());
 }
 

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/result.h"
+#include "gonio/io/result.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 struct ImageFile {
   std::string path;
@@ -20,4 +20,4 @@ Result<std::vector<ImageFile>> listImages(const std::string& dir);
 // 8-bit grey; error names the file when it cannot be decoded.
 Result<cv::Mat> loadGreyImage(const std::string& path);
 
-}  // namespace gonio::app
+}  // namespace gonio::io

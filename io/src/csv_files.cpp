@@ -1,4 +1,4 @@
-#include "gonio/app/csv_files.h"
+#include "gonio/io/csv_files.h"
 
 #include <cmath>
 #include <cstdio>
@@ -6,9 +6,9 @@
 #include <set>
 #include <sstream>
 
-#include "gonio/app/atomic_file.h"
+#include "gonio/io/atomic_file.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 namespace {
 
@@ -291,4 +291,4 @@ Result<std::vector<TruthRow>> readTruthCsv(const std::string& path) {
   return rows;
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::io

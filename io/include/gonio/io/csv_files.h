@@ -23,11 +23,11 @@
 #include <string>
 #include <vector>
 
-#include "gonio/app/result.h"
+#include "gonio/io/result.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/target.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 struct PointsFrame {
   std::string name;
@@ -68,4 +68,4 @@ struct TruthRow {
 std::string truthCsvText(const std::vector<TruthRow>& rows);
 Result<std::vector<TruthRow>> readTruthCsv(const std::string& path);
 
-}  // namespace gonio::app
+}  // namespace gonio::io

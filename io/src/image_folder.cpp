@@ -1,13 +1,13 @@
-#include "gonio/app/image_folder.h"
+#include "gonio/io/image_folder.h"
 
 #include <algorithm>
 #include <filesystem>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 
-#include "gonio/app/atomic_file.h"
+#include "gonio/io/atomic_file.h"
 
-namespace gonio::app {
+namespace gonio::io {
 
 namespace fs = std::filesystem;
 
@@ -49,4 +49,4 @@ Result<cv::Mat> loadGreyImage(const std::string& path) {
   return img;
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::io

@@ -1,18 +1,18 @@
-#include "gonio/app/calibration_file.h"
+#include "gonio/io/calibration_file.h"
 
 #include <cmath>
 #include <ctime>
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
 
-#include "gonio/app/atomic_file.h"
-#include "gonio/app/target_file.h"
+#include "gonio/io/atomic_file.h"
+#include "gonio/io/target_file.h"
 
 #ifndef GONIO_VERSION
 #define GONIO_VERSION "unknown"
 #endif
 
-namespace gonio::app {
+namespace gonio::io {
 
 namespace {
 
@@ -535,4 +535,4 @@ Result<CalibrationFile> readAxisCalibrationFile(const std::string& path) {
   return f;
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::io

@@ -1,7 +1,7 @@
 // The `gonio` command line: argument parsing (CLI11) and the subcommands.
 // Each subcommand reads and validates all its input, does the work, and only
 // then writes its output file atomically; any error is one line on stderr.
-#include "gonio/app/cli.h"
+#include "gonio/cli/cli.h"
 
 #include <unistd.h>
 
@@ -13,12 +13,12 @@
 #include <optional>
 #include <sstream>
 
-#include "gonio/app/calibration_file.h"
-#include "gonio/app/csv_files.h"
-#include "gonio/app/image_folder.h"
-#include "gonio/app/report.h"
-#include "gonio/app/simulate.h"
-#include "gonio/app/target_file.h"
+#include "gonio/io/calibration_file.h"
+#include "gonio/io/csv_files.h"
+#include "gonio/io/image_folder.h"
+#include "gonio/cli/report.h"
+#include "gonio/cli/simulate.h"
+#include "gonio/io/target_file.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
@@ -30,7 +30,9 @@
 #define GONIO_VERSION "unknown"
 #endif
 
-namespace gonio::app {
+namespace gonio::cli {
+
+using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 
 namespace {
 
@@ -753,4 +755,4 @@ int runGonio(int argc, char** argv) {
   return kExitOk;
 }
 
-}  // namespace gonio::app
+}  // namespace gonio::cli

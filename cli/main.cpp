@@ -1,0 +1,4 @@
+// The `gonio` command line: everything lives in gonio::cli (cli/src/cli.cpp).
+#include "gonio/cli/cli.h"
+
+int main(int argc, char** argv) { return gonio::cli::runGonio(argc, argv); }
