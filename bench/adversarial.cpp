@@ -19,10 +19,9 @@
 //
 //   adversarial --out DIR [--size WxH] [--frames N] [--calib-frames M] [--scenes a,b,...]
 //               [--seeds K] [--list]
-#include <CLI/CLI.hpp>
-
 #include "adversarial.h"
 
+#include <CLI/CLI.hpp>
 
 namespace {
 
@@ -227,17 +226,24 @@ std::vector<Scene> movedScenes(const Rig& rig, const Options& o) {
     char name[32], d[96];
     std::snprintf(name, sizeof name, "shift_%gpx", px);
     std::snprintf(d, sizeof d, "principal point moved by %g px (0.8, 0.6 direction)", px);
-    out.push_back(movedCamera(rig, o, name, d, [px](FrameSpec* f) {
-      f->camera.cx += 0.8 * px;
-      f->camera.cy += 0.6 * px;
-    }, px >= 1));
+    out.push_back(movedCamera(
+        rig, o, name, d,
+        [px](FrameSpec* f) {
+          f->camera.cx += 0.8 * px;
+          f->camera.cy += 0.6 * px;
+        },
+        px >= 1));
   }
-  out.push_back(movedCamera(rig, o, "zoom_1pct", "fx, fy x 1.01", [](FrameSpec* f) {
-    f->camera.fx *= 1.01;
-    f->camera.fy *= 1.01;
-  }, true));
-  out.push_back(movedCamera(rig, o, "roll_0.3deg", "camera rolled 0.3 deg about its optical axis",
-                            [](FrameSpec* f) { f->roll_deg = 0.3; }, true));
+  out.push_back(movedCamera(
+      rig, o, "zoom_1pct", "fx, fy x 1.01",
+      [](FrameSpec* f) {
+        f->camera.fx *= 1.01;
+        f->camera.fy *= 1.01;
+      },
+      true));
+  out.push_back(movedCamera(
+      rig, o, "roll_0.3deg", "camera rolled 0.3 deg about its optical axis",
+      [](FrameSpec* f) { f->roll_deg = 0.3; }, true));
   return out;
 }
 

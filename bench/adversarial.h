@@ -98,7 +98,7 @@ inline Eigen::Isometry3d camPose(const ScenePreset& s, double angle_deg, double 
 }
 
 inline std::vector<Eigen::Vector2d> projectCorners(const CameraIntrinsics& cam, const Target& t,
-                                            const Eigen::Isometry3d& pose) {
+                                                   const Eigen::Isometry3d& pose) {
   std::vector<Eigen::Vector2d> uv;
   for (int id = 0; id < t.numPoints(); ++id) {
     const Eigen::Vector3d X = pose * t.point(id);
@@ -108,7 +108,7 @@ inline std::vector<Eigen::Vector2d> projectCorners(const CameraIntrinsics& cam, 
 }
 
 inline double visibleFraction(const CameraIntrinsics& cam, const Target& t,
-                       const Eigen::Isometry3d& pose) {
+                              const Eigen::Isometry3d& pose) {
   if (pose.linear().col(2).dot(pose.translation()) <= 0) return 0;  // seen from behind
   int n = 0;
   for (const auto& p : projectCorners(cam, t, pose))
@@ -128,7 +128,7 @@ inline cv::Rect2d bounds(const std::vector<Eigen::Vector2d>& uv) {
 // The paper's outline (squares plus the one-square margin), edges subdivided so that the
 // mask follows the lens distortion.
 inline std::vector<cv::Point> paperOutline(const CameraIntrinsics& cam, const Target& t,
-                                    const Eigen::Isometry3d& pose) {
+                                           const Eigen::Isometry3d& pose) {
   const double s = t.square_mm, x0 = -2 * s, y0 = -2 * s, x1 = (t.cols + 1) * s,
                y1 = (t.rows + 1) * s;
   const Eigen::Vector2d c[4] = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
@@ -146,7 +146,7 @@ inline std::vector<cv::Point> paperOutline(const CameraIntrinsics& cam, const Ta
 // The scene's radiance before exposure, optical blur and noise (renderTarget with those
 // off), as float grey levels. The wall texture is fixed per rig (seed), as a real wall is.
 inline cv::Mat boardRadiance(const FrameSpec& f, const Target& t, const Eigen::Isometry3d& pose,
-                      std::uint64_t wall_seed) {
+                             std::uint64_t wall_seed) {
   gonio::vision::RenderOptions ro;
   ro.blur_sigma_px = 0;
   ro.noise_sigma_grey = 0;
@@ -240,8 +240,7 @@ inline void writeRig(const Rig& rig, const Options& o) {
     writeImage(dir / "calib" / (frameName('c', int(i), 2) + ".png"),
                renderFrame(f, rig, o, rig.seed * 7919 + i));
   }
-  if (auto st = gonio::io::writeTargetFile((dir / "target.yaml").string(), rig.preset.target);
-      !st)
+  if (auto st = gonio::io::writeTargetFile((dir / "target.yaml").string(), rig.preset.target); !st)
     throw std::runtime_error(st.error());
 }
 
@@ -270,8 +269,8 @@ inline void writeScene(const Scene& sc, const Rig& rig, const Options& o) {
 
 inline Rig makeRig(const std::string& name, const std::string& placement, const Options& o,
                    std::uint64_t seed, const std::string& distortion = "mild") {
-  auto s = gonio::cli::makeScene(placement, gonio::cli::nominalTarget(), distortion, o.width,
-                                 o.height);
+  auto s =
+      gonio::cli::makeScene(placement, gonio::cli::nominalTarget(), distortion, o.width, o.height);
   if (!s) throw std::runtime_error(s.error());
   Rig rig{name, s.value(), {0.0}, seed};
   // The reference at 0, the others stratified over the calibration range (jittered by seed).

@@ -6,11 +6,6 @@
 //   corner_accuracy --oblique [frames_per_tilt] (default 16): the bias of each detector on
 //     strongly foreshortened boards (board normal 0-80 deg from the line of sight), along
 //     and across the foreshortened direction (issue 6, finding 7).
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core/utility.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -18,6 +13,10 @@
 #include <cstdio>
 #include <ctime>
 #include <functional>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <string>
 #include <vector>
@@ -37,11 +36,11 @@ double msSince(Clock::time_point t0) {
 struct Scenario {
   std::string name;
   bool distorted = false;
-  double spacing_px = 30;      // square size in the image near the board centre
-  double tilt_deg = 0;         // out-of-plane tilt (random axis in the board plane)
+  double spacing_px = 30;  // square size in the image near the board centre
+  double tilt_deg = 0;     // out-of-plane tilt (random axis in the board plane)
   double blur = 1.0, noise = 2.0;
-  double occluded = 0;         // fraction of the board hidden
-  double shift_out = 0;        // fraction of the board pushed out of the image
+  double occluded = 0;   // fraction of the board hidden
+  double shift_out = 0;  // fraction of the board pushed out of the image
 };
 
 CameraIntrinsics camera(bool distorted, int w = 640, int h = 480) {
@@ -112,7 +111,10 @@ struct Stats {
       double bd = tol;
       for (size_t k = 0; k < det.size(); ++k) {
         const double d = (det[k] - f.r.truth_uv[id]).norm();
-        if (d < bd) { bd = d; best = static_cast<int>(k); }
+        if (d < bd) {
+          bd = d;
+          best = static_cast<int>(k);
+        }
       }
       if (best < 0) continue;
       used[best] = true;
@@ -134,12 +136,11 @@ struct Stats {
     std::sort(e.begin(), e.end());
     const double p95 = e.empty() ? 0 : e[std::min(e.size() - 1, size_t(0.95 * e.size()))];
     const long within015 = std::count_if(e.begin(), e.end(), [](double x) { return x <= 0.15; });
-    std::snprintf(buf, sizeof buf,
-                  "| %s | %s | %.1f %% | %.1f %% | %.4f | %.3f | %.3f | %.2f | %.1f |",
-                  scen.c_str(), det.c_str(), visible ? 100.0 * matched / visible : 0.0,
-                  visible ? 100.0 * within015 / visible : 0.0,
-                  matched ? std::sqrt(ss / matched) : 0.0, p95, max_err,
-                  frames ? double(spurious) / frames : 0.0, frames ? ms / frames : 0.0);
+    std::snprintf(
+        buf, sizeof buf, "| %s | %s | %.1f %% | %.1f %% | %.4f | %.3f | %.3f | %.2f | %.1f |",
+        scen.c_str(), det.c_str(), visible ? 100.0 * matched / visible : 0.0,
+        visible ? 100.0 * within015 / visible : 0.0, matched ? std::sqrt(ss / matched) : 0.0, p95,
+        max_err, frames ? double(spurious) / frames : 0.0, frames ? ms / frames : 0.0);
     return buf;
   }
 };
@@ -222,11 +223,13 @@ void accuracyTables(int n) {
       {"40 % occluded, blur 1.0, noise 2", true, 28, 25, 1.0, 2.0, 0.4},
       {"half outside the image, blur 1.0, noise 2", true, 28, 25, 1.0, 2.0, 0, 0.45},
   };
-  std::printf("Rendered 640x480 frames, 9x6 inner corners, %d frames per scenario; lens k1 = -0.28 "
-              "where distorted.\n\n",
-              n);
-  std::printf("| scenario | detector | found (<1 px) | within 0.15 px | RMS px | p95 px | max px | "
-              "spurious / frame | ms / frame |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "Rendered 640x480 frames, 9x6 inner corners, %d frames per scenario; lens k1 = -0.28 "
+      "where distorted.\n\n",
+      n);
+  std::printf(
+      "| scenario | detector | found (<1 px) | within 0.15 px | RMS px | p95 px | max px | "
+      "spurious / frame | ms / frame |\n|---|---|---|---|---|---|---|---|---|\n");
   for (const Scenario& s : scenarios) {
     const CameraIntrinsics cam = camera(s.distorted);
     ScenarioStats st;
@@ -310,8 +313,9 @@ void photoSpeedRow() {
 // Unlabeled detection on the photos: SB's corners (one set per photo where SB and
 // detectBoardLabeled both found the board, in kPhotos order) stand in for the truth.
 void photoUnlabeledTable(const std::vector<std::vector<cv::Point2f>>& v_sb) {
-  std::printf("\nopencv-left photos: detectCorners against SB's corners (1.5 px)\n\n"
-              "| min_spacing_px | board corners found | spurious per photo |\n|---|---|---|\n");
+  std::printf(
+      "\nopencv-left photos: detectCorners against SB's corners (1.5 px)\n\n"
+      "| min_spacing_px | board corners found | spurious per photo |\n|---|---|---|\n");
   for (double ms : {6.0, 10.0, 20.0}) {
     long found = 0, spur = 0, total = 0;
     int k = 0;
@@ -362,13 +366,14 @@ void photoTables() {
   }
   if (v_sb.empty()) return;
   photoUnlabeledTable(v_sb);
-  std::printf("\nopencv-left photos (%zu views, 9x6): cv::calibrateCamera reprojection RMS "
-              "with each detector's corners\n\n| corners | RMS px |\n|---|---|\n",
-              v_sb.size());
+  std::printf(
+      "\nopencv-left photos (%zu views, 9x6): cv::calibrateCamera reprojection RMS "
+      "with each detector's corners\n\n| corners | RMS px |\n|---|---|\n",
+      v_sb.size());
   const std::vector<std::vector<cv::Point3f>> objs(v_sb.size(), obj);
-  for (auto [name, views] : {std::pair{"OpenCV SB", &v_sb},
-                             std::pair{"OpenCV SB + cornerSubPix 11x11 window", &v_csp},
-                             std::pair{"gonio detectBoardLabeled", &v_ours}}) {
+  for (auto [name, views] :
+       {std::pair{"OpenCV SB", &v_sb}, std::pair{"OpenCV SB + cornerSubPix 11x11 window", &v_csp},
+        std::pair{"gonio detectBoardLabeled", &v_ours}}) {
     cv::Mat K, dist;
     std::vector<cv::Mat> rv, tv;
     std::printf("| %s | %.4f |\n", name, cv::calibrateCamera(objs, *views, size, K, dist, rv, tv));
@@ -455,8 +460,7 @@ ObliqueFrame makeObliqueFrame(const CameraIntrinsics& cam, const Target& t, doub
     Eigen::Vector2d a = (uv[r1 * t.cols + c] - uv[r0 * t.cols + c]).normalized();
     if (x1.z() < x0.z()) a = -a;  // towards the far side
     f.along.push_back(a);
-    if (r + 1 < t.rows)
-      f.min_spacing = std::min(f.min_spacing, (uv[id + t.cols] - uv[id]).norm());
+    if (r + 1 < t.rows) f.min_spacing = std::min(f.min_spacing, (uv[id + t.cols] - uv[id]).norm());
     if (c + 1 < t.cols) f.min_spacing = std::min(f.min_spacing, (uv[id + 1] - uv[id]).norm());
   }
   return f;
@@ -501,14 +505,16 @@ int obliqueMain(int frames) {
   const char* names[] = {"gonio detectCorners (measure)", "gonio refineCorners (tracking)",
                          "gonio detectBoardLabeled (calibration)", "OpenCV SB + ACCURACY",
                          "OpenCV SB + cornerSubPix"};
-  std::printf("1024x768, f = 1280 px, 8 x 6 board of 30 mm at ~650 mm, %d frames per row; "
-              "error = detected - true, px; along = the foreshortened direction (+ towards "
-              "the far side), across = perpendicular to it; k: the fit along = m + k s, s = "
-              "distance from the board centre towards the far side, px.\n\n",
-              frames);
-  std::printf("| tilt deg | blur px | noise grey | distortion | smallest spacing px | detector | "
-              "corners | mean along | RMS along | mean across | RMS across | scale k (1e-6) |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "1024x768, f = 1280 px, 8 x 6 board of 30 mm at ~650 mm, %d frames per row; "
+      "error = detected - true, px; along = the foreshortened direction (+ towards "
+      "the far side), across = perpendicular to it; k: the fit along = m + k s, s = "
+      "distance from the board centre towards the far side, px.\n\n",
+      frames);
+  std::printf(
+      "| tilt deg | blur px | noise grey | distortion | smallest spacing px | detector | "
+      "corners | mean along | RMS along | mean across | RMS across | scale k (1e-6) |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   struct Config {
     double blur, noise;
     bool distorted;

@@ -19,8 +19,8 @@
 
 #include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
-#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
+#include "gonio/vision/frame_measurer.h"
 
 using namespace gonio;
 using namespace gonio::vision;
@@ -96,7 +96,8 @@ double testVariance(const AxisCalibration& c, const Bound& b, double theta, doub
 std::vector<Eigen::Vector2d> projectAll(const AxisCalibration& c, double theta) {
   const Eigen::Isometry3d T = c.axis.camFromTarget(theta);
   std::vector<Eigen::Vector2d> uv;
-  for (int i = 0; i < c.target.numPoints(); ++i) uv.push_back(project(c.camera, T * c.target.point(i)));
+  for (int i = 0; i < c.target.numPoints(); ++i)
+    uv.push_back(project(c.camera, T * c.target.point(i)));
   return uv;
 }
 
@@ -113,8 +114,10 @@ int main(int argc, char** argv) {
   int trials = 100;
   std::string mode = "both";
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--trials") && i + 1 < argc) trials = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc) mode = argv[++i];
+    if (!std::strcmp(argv[i], "--trials") && i + 1 < argc)
+      trials = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc)
+      mode = argv[++i];
     else {
       std::fprintf(stderr, "usage: dong_accuracy [--trials N] [--mode sequence|known|both]\n");
       return 2;
@@ -139,7 +142,11 @@ int main(int argc, char** argv) {
     std::printf("\n### Intrinsics %s (m = 10 + reference, 100 test angles, %d trials)\n\n",
                 known ? "known and fixed" : "estimated from the rotation sequence (Dong's way)",
                 trials);
-    std::printf("| sigma px | mean e (deg) | RMS err (deg) | CRB RMS (deg) | RMS / CRB | CRB test frame only (deg) | reported sigma RMS (deg) | answered | ok with err > 0.5 deg | blunders (> 0.5 deg and > 5 sigma) | answered, gate sigma <= 0.125 deg | max err gated (deg) | gated ok with err > 0.5 deg | calib ms | angle us |\n");
+    std::printf(
+        "| sigma px | mean e (deg) | RMS err (deg) | CRB RMS (deg) | RMS / CRB | CRB test frame "
+        "only (deg) | reported sigma RMS (deg) | answered | ok with err > 0.5 deg | blunders (> "
+        "0.5 deg and > 5 sigma) | answered, gate sigma <= 0.125 deg | max err gated (deg) | gated "
+        "ok with err > 0.5 deg | calib ms | angle us |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (double sigma : sigmas) {
       Row row{sigma};
@@ -167,9 +174,12 @@ int main(int argc, char** argv) {
         if (known) o.intrinsics = truth.camera;
         const auto t0 = std::chrono::steady_clock::now();
         const AxisCalibrationResult cal = calibrateAxis(truth.target, views, 640, 480, o);
-        row.calib_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        row.calib_ms +=
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count();
         if (!cal.ok) {
-          std::fprintf(stderr, "trial %d sigma %.1f: calibration failed: %s\n", trial, sigma, cal.error.c_str());
+          std::fprintf(stderr, "trial %d sigma %.1f: calibration failed: %s\n", trial, sigma,
+                       cal.error.c_str());
           continue;
         }
         ++ntrial;
@@ -226,12 +236,15 @@ int main(int argc, char** argv) {
       row.calib_ms /= trials;
       row.est_us /= std::max(1, ntrial);
       char ratio[32] = "-";
-      if (sigma > 0 && nvar > 0) std::snprintf(ratio, sizeof ratio, "%.3f", row.rms_deg / row.crb_rms_deg);
+      if (sigma > 0 && nvar > 0)
+        std::snprintf(ratio, sizeof ratio, "%.3f", row.rms_deg / row.crb_rms_deg);
       const double rep = std::sqrt(sum_sigma2 / std::max(1, nvar)) / kDeg;
-      std::printf("| %.1f | %.4f | %.4f | %.4f | %s | %.4f | %.4f | %d/%d | %d | %d | %d/%d | %.4f | %d | %.1f | %.0f |\n", sigma,
-                  row.mean_e_deg, row.rms_deg, row.crb_rms_deg, ratio, row.crb_meas_deg, rep,
-                  row.answered, row.total, row.gross_ok, blunders, gated_answered, row.total,
-                  gated_max, gated_gross, row.calib_ms, row.est_us);
+      std::printf(
+          "| %.1f | %.4f | %.4f | %.4f | %s | %.4f | %.4f | %d/%d | %d | %d | %d/%d | %.4f | %d | "
+          "%.1f | %.0f |\n",
+          sigma, row.mean_e_deg, row.rms_deg, row.crb_rms_deg, ratio, row.crb_meas_deg, rep,
+          row.answered, row.total, row.gross_ok, blunders, gated_answered, row.total, gated_max,
+          gated_gross, row.calib_ms, row.est_us);
       std::fflush(stdout);
     }
   }

@@ -11,8 +11,8 @@
 
 #include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
-#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/corner_detect.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/render.h"
 
 using namespace gonio;
@@ -23,7 +23,10 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i)
     if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
   const double edges[] = {1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 1e9};
-  struct Bin { int n = 0, ok = 0; double max_err = 0, sum2 = 0, sum_sigma2 = 0; };
+  struct Bin {
+    int n = 0, ok = 0;
+    double max_err = 0, sum2 = 0, sum_sigma2 = 0;
+  };
   std::map<int, Bin> bins;
   std::map<std::string, int> no_ratio;  // frames that never reached the check, by status
   int total = 0;
@@ -44,7 +47,8 @@ int main(int argc, char** argv) {
       ro.blur_sigma_px = 0.9;
       ro.noise_sigma_grey = 2;
       ro.seed = k + 1;
-      const RenderedFrame f = renderTarget(c.camera, c.target, c.axis.camFromTarget(th * M_PI / 180), ro);
+      const RenderedFrame f =
+          renderTarget(c.camera, c.target, c.axis.camFromTarget(th * M_PI / 180), ro);
       std::vector<Eigen::Vector2d> uv;
       for (const Corner& cr : detectCorners(f.image)) uv.push_back(cr.uv);
       const AngleResult r = est.measurePoints(uv);
@@ -65,11 +69,15 @@ int main(int argc, char** argv) {
       bin.sum_sigma2 += r.sigma_rad * r.sigma_rad;
     }
   }
-  std::printf("| d_max / d_min | frames | answered (check off) | max err (deg) | RMS err (deg) | RMS reported sigma (deg) |\n|---|---|---|---|---|---|\n");
+  std::printf(
+      "| d_max / d_min | frames | answered (check off) | max err (deg) | RMS err (deg) | RMS "
+      "reported sigma (deg) |\n|---|---|---|---|---|---|\n");
   for (const auto& [b, bin] : bins) {
     char range[64];
-    if (edges[b + 1] > 1e8) std::snprintf(range, sizeof range, "> %.1f", edges[b]);
-    else std::snprintf(range, sizeof range, "%.1f - %.1f", edges[b], edges[b + 1]);
+    if (edges[b + 1] > 1e8)
+      std::snprintf(range, sizeof range, "> %.1f", edges[b]);
+    else
+      std::snprintf(range, sizeof range, "%.1f - %.1f", edges[b], edges[b + 1]);
     std::printf("| %s | %d | %d | %.4f | %.4f | %.4f |\n", range, bin.n, bin.ok, bin.max_err,
                 bin.ok ? std::sqrt(bin.sum2 / bin.ok) : 0.0,
                 bin.ok ? std::sqrt(bin.sum_sigma2 / bin.ok) * 180 / M_PI : 0.0);
@@ -77,7 +85,9 @@ int main(int argc, char** argv) {
   int n_none = 0;
   std::string why;
   for (const auto& [st, n] : no_ratio) n_none += n, why += " " + st + " " + std::to_string(n);
-  std::printf("\n%d of %d frames refused before the eligibility check (no d_max / d_min, not in the table)%s%s\n",
-              n_none, total, n_none ? ":" : "", why.c_str());
+  std::printf(
+      "\n%d of %d frames refused before the eligibility check (no d_max / d_min, not in the "
+      "table)%s%s\n",
+      n_none, total, n_none ? ":" : "", why.c_str());
   return 0;
 }

@@ -5,6 +5,8 @@
 // of the calibration frames. Reads the folders `gonio simulate` writes and
 // prints one row in the same form as `gonio report`.
 //   build/bin/opencv_baseline SIM_DIR [--label NAME]
+#include <yaml-cpp/yaml.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -17,8 +19,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <yaml-cpp/yaml.h>
 
 namespace fs = std::filesystem;
 
@@ -76,7 +76,8 @@ int main(int argc, char** argv) {
     imgs.push_back(c);
   }
   if (!ref_found || objs.size() < 3) {
-    std::fprintf(stderr, "opencv_baseline: %s: reference or too few calibration frames found\n", dir.c_str());
+    std::fprintf(stderr, "opencv_baseline: %s: reference or too few calibration frames found\n",
+                 dir.c_str());
     return 1;
   }
   cv::Mat K, D;
@@ -118,7 +119,10 @@ int main(int argc, char** argv) {
       truth[name] = {std::stod(a), occ == "1"};
     }
   }
-  struct Acc { int total = 0, answered = 0; double max_err = 0, sum2 = 0; };
+  struct Acc {
+    int total = 0, answered = 0;
+    double max_err = 0, sum2 = 0;
+  };
   Acc acc[2];
   std::vector<std::pair<double, double>> pairs[2];  // (angle, truth) for both signs
   for (const auto& p : images(dir / "test")) {
@@ -145,7 +149,8 @@ int main(int argc, char** argv) {
     // 180 deg off.)
     auto offAxis = [&](const Eigen::AngleAxisd& r) {
       const Eigen::AngleAxisd twist(signedAngle(r) * M_PI / 180, axis);
-      return Eigen::AngleAxisd(r.toRotationMatrix() * twist.toRotationMatrix().transpose()).angle() *
+      return Eigen::AngleAxisd(r.toRotationMatrix() * twist.toRotationMatrix().transpose())
+                 .angle() *
              180 / M_PI;
     };
     const Eigen::AngleAxisd aa = relative(c, false), bb = relative(c, true);
@@ -153,8 +158,10 @@ int main(int argc, char** argv) {
     double ang;
     if (oa < 1 && ob < 1) {
       const double a1 = signedAngle(aa), a2 = signedAngle(bb), tr = it->second.first;
-      const double e1 = std::min(std::abs(std::remainder(a1 - tr, 360.0)), std::abs(std::remainder(-a1 - tr, 360.0)));
-      const double e2 = std::min(std::abs(std::remainder(a2 - tr, 360.0)), std::abs(std::remainder(-a2 - tr, 360.0)));
+      const double e1 = std::min(std::abs(std::remainder(a1 - tr, 360.0)),
+                                 std::abs(std::remainder(-a1 - tr, 360.0)));
+      const double e2 = std::min(std::abs(std::remainder(a2 - tr, 360.0)),
+                                 std::abs(std::remainder(-a2 - tr, 360.0)));
       ang = e1 <= e2 ? a1 : a2;
     } else {
       ang = signedAngle(oa <= ob ? aa : bb);
@@ -178,8 +185,9 @@ int main(int argc, char** argv) {
     }
   for (int o = 0; o < 2; ++o) {
     const Acc& a = acc[o];
-    std::printf("%s opencv %s %d %d %.1f%% %.4f %.4f\n", label.c_str(), o ? "occluded" : "unoccluded",
-                a.total, a.answered, a.total ? 100.0 * a.answered / a.total : 0.0, a.max_err,
+    std::printf("%s opencv %s %d %d %.1f%% %.4f %.4f\n", label.c_str(),
+                o ? "occluded" : "unoccluded", a.total, a.answered,
+                a.total ? 100.0 * a.answered / a.total : 0.0, a.max_err,
                 a.answered ? std::sqrt(a.sum2 / a.answered) : 0.0);
   }
   return 0;

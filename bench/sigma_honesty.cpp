@@ -113,7 +113,7 @@ void printRow(const char* data, const std::string& placement, const std::string&
 
 AngleEstimatorOptions honestyOptions(double point_sigma_px) {
   AngleEstimatorOptions eo;
-  eo.max_sigma_deg = 90;  // no selection by sigma
+  eo.max_sigma_deg = 90;     // no selection by sigma
   if (point_sigma_px > 0) {  // dong_accuracy's gates scaled to the simulated noise
     eo.max_rms_px = 1.5 + 3 * point_sigma_px;
     eo.outlier_px = 3 + 4 * point_sigma_px;
@@ -165,9 +165,8 @@ RenderOptions renderOptions(const ImageConfig& c, std::mt19937_64& rng, std::uin
 
 // Calibration from 12 rendered frames: the reference at 0, the others
 // stratified over the preset's calibration range (as `gonio simulate`).
-std::optional<AxisCalibration> calibrateFromImages(const cli::ScenePreset& s,
-                                                   const ImageConfig& c, std::mt19937_64& rng,
-                                                   std::uint64_t seed) {
+std::optional<AxisCalibration> calibrateFromImages(const cli::ScenePreset& s, const ImageConfig& c,
+                                                   std::mt19937_64& rng, std::uint64_t seed) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const int m = 12;
   std::vector<LabeledView> views;
@@ -217,9 +216,9 @@ Table runImages(const ImageConfig& c, const Args& a) {
     std::uniform_real_distribution<double> U(scene->test_min_deg, scene->test_max_deg);
     for (int k = 0; k < a.frames; ++k) {
       const double beta = wrapAngle(U(rng) * kDeg);
-      const RenderedFrame f = renderTarget(scene->camera, scene->target,
-                                           scene->axis.camFromTarget(beta),
-                                           renderOptions(c, rng, seed * 15485863ULL + k));
+      const RenderedFrame f =
+          renderTarget(scene->camera, scene->target, scene->axis.camFromTarget(beta),
+                       renderOptions(c, rng, seed * 15485863ULL + k));
       std::vector<Eigen::Vector2d> uv;
       for (const Corner& cr : detectCorners(f.image)) uv.push_back(cr.uv);
       record(est, est_true, cal->rms_px, uv, beta, sign, &t);
@@ -357,11 +356,11 @@ bool parseArgs(int argc, char** argv, Args* a) {
 
 std::vector<ImageConfig> imageConfigs() {
   return {
-      {"dong", 0.5, 1, 0.2, "mild"},      {"dong", 0.9, 2, 0.3, "strong"},
-      {"dong", 1.3, 3, 0.3, "mild"},      {"oblique", 0.5, 1, 0.2, "mild"},
-      {"oblique", 0.9, 2, 0.3, "strong"}, {"oblique", 1.3, 3, 0.3, "mild"},
-      {"edge-on", 0.5, 1, 0.2, "mild"},   {"edge-on", 0.9, 2, 0.3, "mild"},
-      {"edge-on", 1.3, 3, 0.3, "mild"},   {"in-plane", 0.5, 1, 0.2, "mild"},
+      {"dong", 0.5, 1, 0.2, "mild"},       {"dong", 0.9, 2, 0.3, "strong"},
+      {"dong", 1.3, 3, 0.3, "mild"},       {"oblique", 0.5, 1, 0.2, "mild"},
+      {"oblique", 0.9, 2, 0.3, "strong"},  {"oblique", 1.3, 3, 0.3, "mild"},
+      {"edge-on", 0.5, 1, 0.2, "mild"},    {"edge-on", 0.9, 2, 0.3, "mild"},
+      {"edge-on", 1.3, 3, 0.3, "mild"},    {"in-plane", 0.5, 1, 0.2, "mild"},
       {"in-plane", 0.9, 2, 0.3, "strong"}, {"in-plane", 1.3, 3, 0.3, "mild"},
   };
 }

@@ -12,9 +12,9 @@
 
 #include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
-#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
 #include "gonio/vision/corner_detect.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/render.h"
 
 using namespace gonio;
@@ -71,7 +71,8 @@ void BM_MeasureImage(benchmark::State& state) {
   std::vector<cv::Mat> images;
   for (int k = 0; k < 8; ++k) {
     ro.seed = k + 1;
-    images.push_back(renderTarget(c.camera, c.target, c.axis.camFromTarget((10 + 9 * k) * kDeg), ro).image);
+    images.push_back(
+        renderTarget(c.camera, c.target, c.axis.camFromTarget((10 + 9 * k) * kDeg), ro).image);
   }
   size_t k = 0;
   int ok = 0;
@@ -148,7 +149,11 @@ void BM_AxisCalibration16(benchmark::State& state) {
     benchmark::DoNotOptimize(r.rms_px);
   }
 }
-BENCHMARK(BM_AxisCalibration16)->Arg(0)->Arg(1)->ArgName("intrinsics_known")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AxisCalibration16)
+    ->Arg(0)
+    ->Arg(1)
+    ->ArgName("intrinsics_known")
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -63,13 +63,24 @@ int connectTo(int port) {
 
 // One FC 4 read of the axis-0 block; returns the counter register (u32 ABCD).
 std::uint32_t readBlock(int fd, std::uint16_t tid) {
-  const std::uint8_t rq[] = {static_cast<std::uint8_t>(tid >> 8), static_cast<std::uint8_t>(tid), 0, 0, 0, 6, 1,
-                             4, 0, 0, 0, gm::reg::kUsed};
+  const std::uint8_t rq[] = {static_cast<std::uint8_t>(tid >> 8),
+                             static_cast<std::uint8_t>(tid),
+                             0,
+                             0,
+                             0,
+                             6,
+                             1,
+                             4,
+                             0,
+                             0,
+                             0,
+                             gm::reg::kUsed};
   if (::send(fd, rq, sizeof rq, MSG_NOSIGNAL) != sizeof rq) std::abort();
   std::uint8_t rsp[9 + 2 * gm::reg::kUsed];
   if (::recv(fd, rsp, sizeof rsp, MSG_WAITALL) != static_cast<ssize_t>(sizeof rsp)) std::abort();
   const std::uint8_t* r = rsp + 9 + 2 * gm::reg::kCounterU32;
-  return (std::uint32_t{r[0]} << 24) | (std::uint32_t{r[1]} << 16) | (std::uint32_t{r[2]} << 8) | r[3];
+  return (std::uint32_t{r[0]} << 24) | (std::uint32_t{r[1]} << 16) | (std::uint32_t{r[2]} << 8) |
+         r[3];
 }
 
 struct Percentiles {
@@ -153,15 +164,18 @@ int main(int argc, char** argv) {
     const auto us = timeUpdates(server, seconds);
     const auto p = percentiles(us);
     if (load.joinable()) load.join();
-    std::printf("| %d clients poll flat out | %zu | %.2f | %.2f | %.1f |\n", clients, us.size(), p.p50,
-                p.p99, p.max);
+    std::printf("| %d clients poll flat out | %zu | %.2f | %.2f | %.1f |\n", clients, us.size(),
+                p.p50, p.p99, p.max);
   }
 
-  std::printf("\n| clients polling flat out | requests/s | p50 us | p99 us | max us |\n|---|---|---|---|---|\n");
+  std::printf(
+      "\n| clients polling flat out | requests/s | p50 us | p99 us | max us "
+      "|\n|---|---|---|---|---|\n");
   for (int clients : {1, 8, 32}) {
     const auto lat = pollFlatOut(port, clients, seconds);
     const auto p = percentiles(lat);
-    std::printf("| %d | %.0f | %.1f | %.1f | %.0f |\n", clients, lat.size() / seconds, p.p50, p.p99, p.max);
+    std::printf("| %d | %.0f | %.1f | %.1f | %.0f |\n", clients, lat.size() / seconds, p.p50, p.p99,
+                p.max);
   }
 
   // update() -> visible to a client polling every 1 ms.
@@ -184,8 +198,7 @@ int main(int argc, char** argv) {
     for (std::uint16_t tid = 0; Clock::now() < end; ++tid) {
       const std::uint32_t k = readBlock(fd, tid);
       const std::int64_t now = monoNowNs();
-      if (k != last && k > 0 && k < t_publish.size())
-        seen_ms.push_back((now - t_publish[k]) / 1e6);
+      if (k != last && k > 0 && k < t_publish.size()) seen_ms.push_back((now - t_publish[k]) / 1e6);
       last = k;
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
@@ -193,8 +206,10 @@ int main(int argc, char** argv) {
     writer.join();
     ::close(fd);
     const auto p = percentiles(seen_ms);
-    std::printf("\nupdate() -> seen by a client polling every 1 ms: %zu updates, p50 %.2f ms, p99 %.2f ms, max %.2f ms\n",
-                seen_ms.size(), p.p50, p.p99, p.max);
+    std::printf(
+        "\nupdate() -> seen by a client polling every 1 ms: %zu updates, p50 %.2f ms, p99 %.2f ms, "
+        "max %.2f ms\n",
+        seen_ms.size(), p.p50, p.p99, p.max);
   }
   server.stop();
   return 0;

@@ -13,17 +13,17 @@
 #include <optional>
 #include <sstream>
 
+#include "gonio/cli/report.h"
+#include "gonio/cli/simulate.h"
 #include "gonio/io/calibration_file.h"
 #include "gonio/io/csv_files.h"
 #include "gonio/io/image_folder.h"
-#include "gonio/cli/report.h"
-#include "gonio/cli/simulate.h"
 #include "gonio/io/target_file.h"
 #include "gonio/vision/angle_estimator.h"
-#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/axis_calibration.h"
 #include "gonio/vision/calibration_distance.h"
 #include "gonio/vision/corner_detect.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/intrinsic_calibration.h"
 
 #ifndef GONIO_VERSION
@@ -121,16 +121,19 @@ std::optional<Failure> parseSize(const std::string& s, int* w, int* h) {
   char x = 0, extra = 0;
   if (std::sscanf(s.c_str(), "%d%c%d%c", &a, &x, &b, &extra) != 3 || (x != 'x' && x != 'X') ||
       a <= 0 || b <= 0)
-    return usage("--image-size / --size: expected WIDTHxHEIGHT in pixels (e.g. 640x480), got '" + s + "'");
+    return usage("--image-size / --size: expected WIDTHxHEIGHT in pixels (e.g. 640x480), got '" +
+                 s + "'");
   *w = a;
   *h = b;
   return std::nullopt;
 }
 
-std::optional<Failure> parseLoss(const std::string& name, double scale, vision::RobustLossOptions* loss) {
+std::optional<Failure> parseLoss(const std::string& name, double scale,
+                                 vision::RobustLossOptions* loss) {
   const auto t = vision::parseRobustLossType(name);
   if (!t) return usage("--loss: unknown loss '" + name + "' (none, huber, cauchy, welsch)");
-  if (!(scale > 0) || !std::isfinite(scale)) return usage("--loss-scale: must be a positive number of pixels");
+  if (!(scale > 0) || !std::isfinite(scale))
+    return usage("--loss-scale: must be a positive number of pixels");
   loss->type = *t;
   loss->scale_px = scale;
   return std::nullopt;
@@ -176,7 +179,8 @@ Result<LabeledInput> loadLabeledViews(const vision::Target& target, const FrameS
       std::string why;
       auto board = vision::detectBoardLabeled(img.value(), target, &why);
       if (!board) {
-        if (auto e = skip(f.path + ": no board found" + (why.empty() ? "" : " (" + why + ")"), i == 0))
+        if (auto e =
+                skip(f.path + ": no board found" + (why.empty() ? "" : " (" + why + ")"), i == 0))
           return *e;
         continue;
       }
@@ -281,11 +285,12 @@ std::optional<Failure> cmdIntrinsics(const IntrinsicsArgs& a, Console& console) 
   file.provenance.intrinsics_source = a.src.images.empty() ? "points" : "images";
   file.provenance.warnings = res.warnings;
   if (auto st = writeCalibrationFile(a.out, file); !st) return input(st.error());
-  std::printf("%s: %zu frames, rms %.4f px, fx %.3f fy %.3f cx %.3f cy %.3f, k1 %.5f k2 %.5f "
-              "p1 %.6f p2 %.6f k3 %.5f, %zu observations down-weighted\n",
-              a.out.c_str(), in->views.size(), res.rms_px, res.camera.fx, res.camera.fy,
-              res.camera.cx, res.camera.cy, res.camera.dist[0], res.camera.dist[1],
-              res.camera.dist[2], res.camera.dist[3], res.camera.dist[4], res.downweighted.size());
+  std::printf(
+      "%s: %zu frames, rms %.4f px, fx %.3f fy %.3f cx %.3f cy %.3f, k1 %.5f k2 %.5f "
+      "p1 %.6f p2 %.6f k3 %.5f, %zu observations down-weighted\n",
+      a.out.c_str(), in->views.size(), res.rms_px, res.camera.fx, res.camera.fy, res.camera.cx,
+      res.camera.cy, res.camera.dist[0], res.camera.dist[1], res.camera.dist[2], res.camera.dist[3],
+      res.camera.dist[4], res.downweighted.size());
   return std::nullopt;
 }
 
@@ -307,7 +312,8 @@ void warnIfGivenIntrinsicsMisfit(const vision::Target& target, const LabeledInpu
   vision::AxisCalibrationOptions refined = opts;
   refined.refine_intrinsics = true;
   const auto probe = vision::calibrateAxis(target, in.views, w, h, refined);
-  if (!probe.ok || !(res->rms_px > 1.3 * probe.rms_px && res->rms_px - probe.rms_px > 0.005)) return;
+  if (!probe.ok || !(res->rms_px > 1.3 * probe.rms_px && res->rms_px - probe.rms_px > 0.005))
+    return;
   char msg[400];
   std::snprintf(msg, sizeof msg,
                 "the given intrinsics fit these views at %.4f px RMS, refined on them at %.4f px: "
@@ -323,8 +329,9 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   vision::AxisCalibrationOptions opts;
   if (auto f = parseLoss(a.loss, a.loss_scale, &opts.loss)) return f;
   if (a.refine_intrinsics && a.intrinsics.empty())
-    return usage("--refine-intrinsics needs --intrinsics INTR.yaml (without it the intrinsics are "
-                 "estimated from the sequence anyway)");
+    return usage(
+        "--refine-intrinsics needs --intrinsics INTR.yaml (without it the intrinsics are "
+        "estimated from the sequence anyway)");
   opts.refine_intrinsics = a.refine_intrinsics;
   opts.fix_tangential = a.fix_tangential;
   opts.fix_k3 = !a.estimate_k3;
@@ -342,7 +349,8 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
     if (!intr) return input(intr.error());
     if (w > 0 && (w != intr->camera.width || h != intr->camera.height))
       return input(a.intrinsics + ": calibration is for " + std::to_string(intr->camera.width) +
-                   "x" + std::to_string(intr->camera.height) + ", --image-size says " + a.image_size);
+                   "x" + std::to_string(intr->camera.height) + ", --image-size says " +
+                   a.image_size);
     opts.intrinsics = intr->camera;
     w = intr->camera.width;
     h = intr->camera.height;
@@ -353,14 +361,15 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
     if (w > 0 && (w != in->width || h != in->height))
       return input(a.src.images + ": images are " + std::to_string(in->width) + "x" +
                    std::to_string(in->height) + " but " +
-                   (a.intrinsics.empty() ? "--image-size says " + a.image_size
-                                         : a.intrinsics + " is for " + std::to_string(w) + "x" +
-                                               std::to_string(h)));
+                   (a.intrinsics.empty()
+                        ? "--image-size says " + a.image_size
+                        : a.intrinsics + " is for " + std::to_string(w) + "x" + std::to_string(h)));
     w = in->width;
     h = in->height;
   }
   if (const std::string why = opts.validate(); !why.empty()) return usage(why);
-  console.info("calibrate: axis bundle adjustment over " + std::to_string(in->views.size()) + " views");
+  console.info("calibrate: axis bundle adjustment over " + std::to_string(in->views.size()) +
+               " views");
   auto res = vision::calibrateAxis(target.value(), in->views, w, h, opts);
   if (!res.ok) return input(a.src.name() + ": axis calibration failed: " + res.error);
   warnIfGivenIntrinsicsMisfit(target.value(), in.value(), w, h, opts, &res);
@@ -390,10 +399,10 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
                  std::to_string(in->views.size()) + " views");
   if (file.frame_angle_stddev_deg.size() != in->views.size()) file.frame_angle_stddev_deg.clear();
   if (auto st = writeCalibrationFile(a.out, file); !st) return input(st.error());
-  std::printf("%s: %zu frames, rms %.4f px, angle range %.2f deg, fx %.3f fy %.3f cx %.3f cy %.3f\n",
-              a.out.c_str(), in->views.size(), res.rms_px, res.angle_range_deg,
-              res.calibration.camera.fx, res.calibration.camera.fy, res.calibration.camera.cx,
-              res.calibration.camera.cy);
+  std::printf(
+      "%s: %zu frames, rms %.4f px, angle range %.2f deg, fx %.3f fy %.3f cx %.3f cy %.3f\n",
+      a.out.c_str(), in->views.size(), res.rms_px, res.angle_range_deg, res.calibration.camera.fx,
+      res.calibration.camera.fy, res.calibration.camera.cx, res.calibration.camera.cy);
   return std::nullopt;
 }
 
@@ -449,8 +458,8 @@ void warnIfCalibrationMisfits(const std::vector<AngleRow>& rows) {
   std::string first, alarm_at;
   for (const AngleRow& r : rows) {
     const bool mismatch = r.status == "calibration_mismatch", residual = r.status == "residual";
-    const auto s = mismatch ? vision::AngleStatus::kCalibrationMismatch
-                   : residual       ? vision::AngleStatus::kResidual
+    const auto s = mismatch           ? vision::AngleStatus::kCalibrationMismatch
+                   : residual         ? vision::AngleStatus::kResidual
                    : r.status == "ok" ? vision::AngleStatus::kOk
                                       : vision::AngleStatus::kNoTarget;
     if ((mismatch || residual) && misfits++ == 0) first = r.frame;
@@ -461,8 +470,8 @@ void warnIfCalibrationMisfits(const std::vector<AngleRow>& rows) {
                "gonio: warning: the calibration no longer fits the images: %d of %zu frames "
                "calibration_mismatch or residual (first: %s%s%s); the camera moved, zoomed or "
                "rolled since calibration, or the lens changed: recalibrate\n",
-               misfits, rows.size(), first.c_str(), alarm_at.empty() ? "" : "; goniod's alarm from ",
-               alarm_at.c_str());
+               misfits, rows.size(), first.c_str(),
+               alarm_at.empty() ? "" : "; goniod's alarm from ", alarm_at.c_str());
 }
 
 std::optional<Failure> cmdMeasure(const MeasureArgs& a, Console& console) {
@@ -524,7 +533,8 @@ std::optional<Failure> cmdDiff(const std::string& a, const std::string& b, int g
       constexpr int kSteps = 90;
       for (int k = 0; k <= kSteps; ++k) {
         const double theta = (lo + k * (hi - lo) / kSteps) / kRadToDeg;
-        const Eigen::Isometry3d A = ca->axis.camFromTarget(theta), B = cb->axis.camFromTarget(theta);
+        const Eigen::Isometry3d A = ca->axis.camFromTarget(theta),
+                                B = cb->axis.camFromTarget(theta);
         for (int id = 0; id < ta.numPoints(); ++id) {
           const Eigen::Vector3d xa = A * ta.point(id), xb = B * ta.point(relabel.map[id]);
           if (xa.z() <= 0 || xb.z() <= 0) continue;
@@ -544,8 +554,9 @@ std::optional<Failure> cmdDiff(const std::string& a, const std::string& b, int g
       }
     }
     if (best_mean >= 0)
-      std::printf("axis: %.6f px max, %.6f px mean between the predicted corners over %.2f..%.2f deg\n",
-                  best_max, best_mean, lo, hi);
+      std::printf(
+          "axis: %.6f px max, %.6f px mean between the predicted corners over %.2f..%.2f deg\n",
+          best_max, best_mean, lo, hi);
   }
   return std::nullopt;
 }
@@ -602,8 +613,7 @@ std::optional<Failure> cmdSimulate(SimulateArgs a, Console& console) {
 
 void addSource(CLI::App* c, FrameSource* src, const char* images_help) {
   auto* i = c->add_option("--images", src->images, images_help);
-  auto* p = c->add_option("--points", src->points,
-                          "points CSV (frame,u,v,id) instead of images");
+  auto* p = c->add_option("--points", src->points, "points CSV (frame,u,v,id) instead of images");
   i->excludes(p);
 }
 
@@ -626,13 +636,16 @@ int runGonio(int argc, char** argv) {
 
   IntrinsicsArgs ia;
   auto* ci = cal->add_subcommand("intrinsics", "camera intrinsics from views of the board");
-  ci->add_option("--target", ia.target, "target file (YAML: type, cols, rows, square_mm)")->required();
+  ci->add_option("--target", ia.target, "target file (YAML: type, cols, rows, square_mm)")
+      ->required();
   addSource(ci, &ia.src, "folder of PNG/JPEG images, each showing the whole board");
   ci->add_option("--out", ia.out, "output calibration file (OpenCV YAML)")->required();
-  ci->add_option("--loss", ia.loss, "robust loss of the bundle adjustment: none, huber, cauchy, welsch");
+  ci->add_option("--loss", ia.loss,
+                 "robust loss of the bundle adjustment: none, huber, cauchy, welsch");
   ci->add_option("--loss-scale", ia.loss_scale, "robust loss scale c, pixels");
   ci->add_option("--image-size", ia.image_size, "WIDTHxHEIGHT; needed with --points");
-  ci->add_option("--max-rms-px", ia.max_rms_px, "refuse a calibration with a larger reprojection RMS, pixels");
+  ci->add_option("--max-rms-px", ia.max_rms_px,
+                 "refuse a calibration with a larger reprojection RMS, pixels");
   ci->add_flag("--strict", ia.strict, "a frame without the board is an error, not skipped");
   ci->add_flag("--fix-k3", ia.fix_k3, "keep k3 = 0");
   ci->add_flag("--fix-tangential", ia.fix_tangential, "keep p1 = p2 = 0");
@@ -640,7 +653,8 @@ int runGonio(int argc, char** argv) {
 
   AxisArgs aa;
   auto* ca = cal->add_subcommand(
-      "axis", "single-axis calibration from a rotation sequence (first frame = reference, angle 0)");
+      "axis",
+      "single-axis calibration from a rotation sequence (first frame = reference, angle 0)");
   ca->add_option("--target", aa.target, "target file (YAML)")->required();
   ca->add_option("--intrinsics", aa.intrinsics,
                  "camera calibration to use (intrinsics or axis file); default: estimate the "
@@ -651,10 +665,13 @@ int runGonio(int argc, char** argv) {
   ca->add_option("--loss-scale", aa.loss_scale, "robust loss scale c, pixels");
   ca->add_flag("--refine-intrinsics", aa.refine_intrinsics,
                "refine the given --intrinsics in the bundle adjustment");
-  ca->add_option("--image-size", aa.image_size, "WIDTHxHEIGHT; needed with --points without --intrinsics");
-  ca->add_option("--max-rms-px", aa.max_rms_px, "refuse a calibration with a larger reprojection RMS, pixels");
+  ca->add_option("--image-size", aa.image_size,
+                 "WIDTHxHEIGHT; needed with --points without --intrinsics");
+  ca->add_option("--max-rms-px", aa.max_rms_px,
+                 "refuse a calibration with a larger reprojection RMS, pixels");
   ca->add_flag("--strict", aa.strict, "a frame without the board is an error, not skipped");
-  ca->add_flag("--fix-tangential", aa.fix_tangential, "keep p1 = p2 = 0 (intrinsics from the sequence)");
+  ca->add_flag("--fix-tangential", aa.fix_tangential,
+               "keep p1 = p2 = 0 (intrinsics from the sequence)");
   ca->add_flag("--estimate-k3", aa.estimate_k3, "also estimate k3 (intrinsics from the sequence)");
   ca->add_option("--direction", aa.direction,
                  "sign of the angle: auto (the rule in the README), reverse (every angle negated)")
@@ -662,7 +679,8 @@ int runGonio(int argc, char** argv) {
   addQuiet(ca);
 
   MeasureArgs ma;
-  auto* me = app.add_subcommand("measure", "rotation angle of every frame (Dong 2015, Algorithm 1)");
+  auto* me =
+      app.add_subcommand("measure", "rotation angle of every frame (Dong 2015, Algorithm 1)");
   me->add_option("--calibration", ma.calibration, "axis calibration file")->required();
   addSource(me, &ma.src, "folder of PNG/JPEG images");
   me->add_option("--out", ma.out, "output ANGLES.csv")->required();
@@ -671,20 +689,26 @@ int runGonio(int argc, char** argv) {
   me->add_option("--min-points", ma.est.min_points, "matched points needed for an angle");
   me->add_option("--max-rms-px", ma.est.max_rms_px, "residual RMS limit, pixels");
   me->add_option("--max-sigma-deg", ma.est.max_sigma_deg, "sigma limit, degrees");
-  me->add_option("--tau-m", ma.est.tau_m_fraction, "circle-score threshold as a fraction of the square");
+  me->add_option("--tau-m", ma.est.tau_m_fraction,
+                 "circle-score threshold as a fraction of the square");
   me->add_option("--tau-alpha-deg", ma.est.tau_alpha_deg, "histogram half-width, degrees");
-  me->add_option("--mismatch-floor-px", ma.est.mismatch_floor_px,
-                 "moved-camera test: corner noise floor, px RMS (the calibration's rms_px if larger)");
+  me->add_option(
+      "--mismatch-floor-px", ma.est.mismatch_floor_px,
+      "moved-camera test: corner noise floor, px RMS (the calibration's rms_px if larger)");
   me->add_option("--mismatch-p", ma.est.mismatch_p,
                  "moved-camera test: false-alarm probability per frame");
-  me->add_option("--min-spacing-px", ma.det.min_spacing_px, "corner detector: smallest corner spacing");
-  me->add_option("--min-contrast", ma.det.min_contrast, "corner detector: grey levels between squares");
-  me->add_option("--smoothing-px", ma.det.smoothing_sigma_px, "corner detector: Gaussian pre-smoothing sigma");
+  me->add_option("--min-spacing-px", ma.det.min_spacing_px,
+                 "corner detector: smallest corner spacing");
+  me->add_option("--min-contrast", ma.det.min_contrast,
+                 "corner detector: grey levels between squares");
+  me->add_option("--smoothing-px", ma.det.smoothing_sigma_px,
+                 "corner detector: Gaussian pre-smoothing sigma");
   addQuiet(me);
 
   std::string diff_a, diff_b;
   int grid = 20;
-  auto* di = app.add_subcommand("diff", "distance D-bar between two calibrations (Li 2014), pixels");
+  auto* di =
+      app.add_subcommand("diff", "distance D-bar between two calibrations (Li 2014), pixels");
   di->add_option("a", diff_a, "first calibration file")->required();
   di->add_option("b", diff_b, "second calibration file")->required();
   di->add_option("--grid", grid, "samples per image side");
@@ -694,22 +718,28 @@ int runGonio(int argc, char** argv) {
   si->add_option("--target", sa.target, "target file (default: 6x8 inner corners, 30 mm)");
   si->add_option("--out", sa.o.out_dir, "output folder")->required();
   si->add_option("--frames", sa.o.frames, "test frames");
-  si->add_option("--calibration-frames", sa.o.calibration_frames, "calibration frames (first = reference, 0 deg)");
-  si->add_option("--placement", sa.o.placement, "camera/axis geometry: dong, oblique, edge-on, in-plane");
+  si->add_option("--calibration-frames", sa.o.calibration_frames,
+                 "calibration frames (first = reference, 0 deg)");
+  si->add_option("--placement", sa.o.placement,
+                 "camera/axis geometry: dong, oblique, edge-on, in-plane");
   si->add_option("--range-deg", sa.range, "angle range A B for calibration and test frames")
       ->expected(2)
       ->default_str("the placement's");
   si->add_option("--blur", sa.o.blur_px, "optical blur sigma, pixels");
   si->add_option("--noise", sa.o.noise_grey, "image noise sigma, grey levels");
   si->add_option("--exposure-jitter", sa.o.exposure_jitter, "exposure = 1 +- uniform(F)");
-  si->add_option("--occluded-fraction", sa.o.occluded_fraction, "fraction of test frames partly occluded");
-  si->add_option("--occluder-size", sa.o.occluder_size, "occluder area as a fraction of the board's");
+  si->add_option("--occluded-fraction", sa.o.occluded_fraction,
+                 "fraction of test frames partly occluded");
+  si->add_option("--occluder-size", sa.o.occluder_size,
+                 "occluder area as a fraction of the board's");
   si->add_option("--distortion", sa.o.distortion, "lens distortion: none, mild, strong");
   si->add_option("--size", sa.size, "image size WIDTHxHEIGHT");
   si->add_option("--seed", sa.o.seed, "random seed");
   si->add_option("--point-noise", sa.o.point_noise_px, "noise on the points CSVs, pixels");
-  si->add_option("--spurious", sa.o.spurious_points, "spurious points per frame in test_points.csv");
-  si->add_flag("--points-only", sa.o.points_only, "write the CSVs, truth and target only (no images)");
+  si->add_option("--spurious", sa.o.spurious_points,
+                 "spurious points per frame in test_points.csv");
+  si->add_flag("--points-only", sa.o.points_only,
+               "write the CSVs, truth and target only (no images)");
   si->add_flag("--overwrite", sa.o.overwrite, "replace the frames of an earlier run in --out");
   addQuiet(si);
 
@@ -739,12 +769,18 @@ int runGonio(int argc, char** argv) {
   Console console(quiet);
   std::optional<Failure> failure;
   try {
-    if (ci->parsed()) failure = cmdIntrinsics(ia, console);
-    else if (ca->parsed()) failure = cmdAxis(aa, console);
-    else if (me->parsed()) failure = cmdMeasure(ma, console);
-    else if (di->parsed()) failure = cmdDiff(diff_a, diff_b, grid);
-    else if (si->parsed()) failure = cmdSimulate(sa, console);
-    else if (re->parsed()) failure = cmdReport(truth_path, angles_path, wrong_deg);
+    if (ci->parsed())
+      failure = cmdIntrinsics(ia, console);
+    else if (ca->parsed())
+      failure = cmdAxis(aa, console);
+    else if (me->parsed())
+      failure = cmdMeasure(ma, console);
+    else if (di->parsed())
+      failure = cmdDiff(diff_a, diff_b, grid);
+    else if (si->parsed())
+      failure = cmdSimulate(sa, console);
+    else if (re->parsed())
+      failure = cmdReport(truth_path, angles_path, wrong_deg);
   } catch (const std::exception& e) {
     failure = input(std::string("internal error: ") + e.what());
   }

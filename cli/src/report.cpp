@@ -65,8 +65,8 @@ AccuracyReport compareToTruth(const std::vector<TruthRow>& truth,
 std::string formatAccuracyTable(const AccuracyReport& rep) {
   std::string s;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%-11s %7s %9s %9s %12s %12s %13s\n", "frames", "total", "answered",
-                "fraction", "max_err_deg", "rms_err_deg", "ok_but_wrong");
+  std::snprintf(buf, sizeof buf, "%-11s %7s %9s %9s %12s %12s %13s\n", "frames", "total",
+                "answered", "fraction", "max_err_deg", "rms_err_deg", "ok_but_wrong");
   s += buf;
   for (const auto& r : rep.rows) {
     const double frac = r.frames ? 100.0 * r.answered / r.frames : 0.0;
@@ -79,7 +79,8 @@ std::string formatAccuracyTable(const AccuracyReport& rep) {
                     r.frames, r.answered, frac, "-", "-", r.ok_but_wrong);
     s += buf;
   }
-  std::snprintf(buf, sizeof buf, "(ok_but_wrong: status ok with |error| > %g deg)\n", rep.wrong_deg);
+  std::snprintf(buf, sizeof buf, "(ok_but_wrong: status ok with |error| > %g deg)\n",
+                rep.wrong_deg);
   s += buf;
   const AccuracyRow& all = rep.rows.back();
   if (!all.not_answered.empty()) {

@@ -49,7 +49,8 @@ void placeCamera(const vision::Target& t, double a_deg, double b_deg, double D, 
   // -n side horizontally, at the height the elevation gives.
   const Vector3d nh = -(vision::Rz(side_deg * kDeg) * n);
   const double e = elev_deg * kDeg;
-  const Vector3d dir = Vector3d(nh.x() * std::cos(e), nh.y() * std::cos(e), n.z() + std::sin(e)).normalized();
+  const Vector3d dir =
+      Vector3d(nh.x() * std::cos(e), nh.y() * std::cos(e), n.z() + std::sin(e)).normalized();
   lookAt(L + D * dir, L, Vector3d::UnitZ(), m);
 }
 
@@ -118,8 +119,7 @@ Result<ScenePreset> makeScene(const std::string& placement, const vision::Target
     const double w = (target.cols - 1) * target.square_mm, h = (target.rows - 1) * target.square_mm;
     const double hd = halfDiagonal(target);
     // Turned over (Rx(pi)) so the printed face looks up at the camera.
-    m.rvec_world_from_target =
-        vision::rvecFromRotation(vision::Rz(std::atan2(h, w)) * Rx(M_PI));
+    m.rvec_world_from_target = vision::rvecFromRotation(vision::Rz(std::atan2(h, w)) * Rx(M_PI));
     m.t_mm = -hd + 0.31 * hd;
     lookAt(Vector3d(10, 5, 750) * scale, Vector3d::Zero(), Vector3d::UnitY(), &m);
     s.calib_min_deg = -180, s.calib_max_deg = 180, s.test_min_deg = -180, s.test_max_deg = 180;

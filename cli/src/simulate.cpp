@@ -85,14 +85,14 @@ std::string SimulateOptions::validate() const {
     return "--calibration-frames must be in 3..10000";
   if (range_min_deg.has_value() != range_max_deg.has_value())
     return "--range-deg needs two angles A B";
-  if (range_min_deg && !(*range_min_deg < *range_max_deg))
-    return "--range-deg A B needs A < B";
+  if (range_min_deg && !(*range_min_deg < *range_max_deg)) return "--range-deg A B needs A < B";
   if (range_min_deg && (*range_min_deg < -180 || *range_max_deg > 180))
     return "--range-deg must lie in [-180, 180]";
   if (!(blur_px >= 0 && blur_px <= 20)) return "--blur must be in 0..20 px";
   if (!(noise_grey >= 0 && noise_grey <= 100)) return "--noise must be in 0..100 grey levels";
   if (!(exposure_jitter >= 0 && exposure_jitter < 1)) return "--exposure-jitter must be in [0, 1)";
-  if (!(occluded_fraction >= 0 && occluded_fraction <= 1)) return "--occluded-fraction must be in [0, 1]";
+  if (!(occluded_fraction >= 0 && occluded_fraction <= 1))
+    return "--occluded-fraction must be in [0, 1]";
   if (!(occluder_size > 0 && occluder_size < 1)) return "--occluder-size must be in (0, 1)";
   if (!(point_noise_px >= 0 && point_noise_px <= 50)) return "--point-noise must be in 0..50 px";
   if (spurious_points < 0 || spurious_points > 1000) return "--spurious must be in 0..1000";
@@ -101,8 +101,8 @@ std::string SimulateOptions::validate() const {
 
 Status simulate(const SimulateOptions& o, const ProgressFn& progress) {
   if (const std::string why = o.validate(); !why.empty()) return Error{why};
-  auto scene_r = makeScene(o.placement, o.target.value_or(nominalTarget()), o.distortion, o.width,
-                           o.height);
+  auto scene_r =
+      makeScene(o.placement, o.target.value_or(nominalTarget()), o.distortion, o.width, o.height);
   if (!scene_r) return Error{scene_r.error()};
   const ScenePreset& s = scene_r.value();
 

@@ -1,32 +1,35 @@
 #include "gonio/daemon/axis_runner.h"
-#include "gonio/daemon/clock.h"
 
 #include <time.h>
 
 #include <cmath>
 #include <limits>
 
-#include "gonio/vision/rate_filter.h"
+#include "gonio/daemon/clock.h"
 #include "gonio/vision/frame_measurer.h"
+#include "gonio/vision/rate_filter.h"
 
 namespace gonio::daemon {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-
 std::uint16_t statusBits(vision::AngleStatus s) {
   using vision::AngleStatus;
   switch (s) {
-    case AngleStatus::kOk: return bus::kStatusOk;
+    case AngleStatus::kOk:
+      return bus::kStatusOk;
     case AngleStatus::kNoTarget:
-    case AngleStatus::kTooFewPoints: return bus::kStatusNoTarget;
-    case AngleStatus::kIneligible: return bus::kStatusIneligible;
+    case AngleStatus::kTooFewPoints:
+      return bus::kStatusNoTarget;
+    case AngleStatus::kIneligible:
+      return bus::kStatusIneligible;
     case AngleStatus::kAmbiguous:
     case AngleStatus::kResidual:
     case AngleStatus::kUncertain:
     case AngleStatus::kInconsistent:
-    case AngleStatus::kCalibrationMismatch: return bus::kStatusUncertain;
+    case AngleStatus::kCalibrationMismatch:
+      return bus::kStatusUncertain;
   }
   return bus::kStatusUncertain;
 }
@@ -35,17 +38,26 @@ std::uint16_t statusBits(vision::AngleStatus s) {
 
 const char* cameraStateName(CameraState s) {
   switch (s) {
-    case CameraState::kStarting: return "starting";
-    case CameraState::kStreaming: return "streaming";
-    case CameraState::kTimeout: return "no frames";
-    case CameraState::kEnded: return "ended";
-    case CameraState::kFailed: return "failed";
+    case CameraState::kStarting:
+      return "starting";
+    case CameraState::kStreaming:
+      return "streaming";
+    case CameraState::kTimeout:
+      return "no frames";
+    case CameraState::kEnded:
+      return "ended";
+    case CameraState::kFailed:
+      return "failed";
   }
   return "?";
 }
 
-AxisRunner::AxisRunner(int index, AxisConfig config, std::unique_ptr<camera::Camera> camera, Sink sink)
-    : index_(index), config_(std::move(config)), camera_(std::move(camera)), sink_(std::move(sink)) {
+AxisRunner::AxisRunner(int index, AxisConfig config, std::unique_ptr<camera::Camera> camera,
+                       Sink sink)
+    : index_(index),
+      config_(std::move(config)),
+      camera_(std::move(camera)),
+      sink_(std::move(sink)) {
   tare_.direction = config_.direction;
 }
 
@@ -96,7 +108,8 @@ std::string AxisRunner::cameraError() const {
 }
 
 AxisStats AxisRunner::stats() const {
-  return {frames_.load(), dropped_.load(), measured_.load(), ok_.load(), tracked_.load(), heartbeat_.load()};
+  return {frames_.load(), dropped_.load(), measured_.load(),
+          ok_.load(),     tracked_.load(), heartbeat_.load()};
 }
 
 void AxisRunner::acquire() {
@@ -175,8 +188,9 @@ bool AxisRunner::nextFrame(MeasureState* st, Arrived* a) {
   if (calibration_generation_ != st->generation) {
     st->generation = calibration_generation_;
     st->calib = calibration_;
-    st->measurer = st->calib ? std::make_unique<vision::FrameMeasurer>(*st->calib, config_.measurerOptions())
-                             : nullptr;
+    st->measurer =
+        st->calib ? std::make_unique<vision::FrameMeasurer>(*st->calib, config_.measurerOptions())
+                  : nullptr;
     st->filter.reset();
     st->alarm.reset();
     last_raw_deg_ = std::numeric_limits<double>::quiet_NaN();  // of the old calibration
@@ -233,7 +247,8 @@ void AxisRunner::measure() {
     if (!st.measurer) {
       m.status = bus::kStatusCalibrationMissing;
     } else if (st.calib->camera.width != f.image.cols || st.calib->camera.height != f.image.rows) {
-      m.status = bus::kStatusCalibrationMissing;  // wrong image size: this calibration does not apply
+      m.status =
+          bus::kStatusCalibrationMissing;  // wrong image size: this calibration does not apply
     } else if (!enabled_) {
       m.status = bus::kStatusDisabled;
     } else {

@@ -2,12 +2,12 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "gonio/io/calibration_file.h"
-
 #include <filesystem>
 #include <regex>
 #include <set>
 #include <sstream>
+
+#include "gonio/io/calibration_file.h"
 
 namespace gonio::daemon {
 namespace {
@@ -167,7 +167,8 @@ io::Result<DaemonConfig> loadConfig(const std::string& path) {
   } catch (const YAML::BadFile&) {
     return Error{path + ": cannot be read (missing or not readable)"};
   } catch (const YAML::Exception& e) {
-    return Error{path + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ": " + e.msg + ")"};
+    return Error{path + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ": " + e.msg +
+                 ")"};
   }
   std::vector<std::string> errors;
   {
@@ -198,7 +199,8 @@ io::Result<DaemonConfig> loadConfig(const std::string& path) {
           s.fail("name", "'" + a.name + "' is used by another axis");
         std::string cal;
         s.get("calibration", &cal);
-        if (cal.empty()) s.fail("calibration", "is required (an axis calibration file from gonio calibrate axis)");
+        if (cal.empty())
+          s.fail("calibration", "is required (an axis calibration file from gonio calibrate axis)");
         a.calibration_path = resolve(dir, cal);
         s.get("direction", &a.direction);
         if (a.direction != 1 && a.direction != -1) s.fail("direction", "must be 1 or -1");
@@ -211,7 +213,9 @@ io::Result<DaemonConfig> loadConfig(const std::string& path) {
           // The synthetic camera renders the scene an axis calibration file
           // describes (the truth); load it now so validation sees it.
           if (a.scene_path.empty()) {
-            errors.push_back(p + ".camera.synthetic.scene: is required for the synthetic camera (an axis calibration file describing the scene)");
+            errors.push_back(p +
+                             ".camera.synthetic.scene: is required for the synthetic camera (an "
+                             "axis calibration file describing the scene)");
           } else if (auto f = io::readAxisCalibrationFile(a.scene_path); !f) {
             errors.push_back(p + ".camera.synthetic.scene: " + f.error());
           } else {
@@ -220,8 +224,8 @@ io::Result<DaemonConfig> loadConfig(const std::string& path) {
             a.camera.synthetic.axis = f->axis;
           }
         }
-        if (const std::string why = a.camera.validate(); !why.empty() &&
-            !(a.camera.backend == "synthetic" && a.scene_path.empty()))
+        if (const std::string why = a.camera.validate();
+            !why.empty() && !(a.camera.backend == "synthetic" && a.scene_path.empty()))
           errors.push_back(p + ".camera: " + why);
         {
           Section e = s.child("estimator");
@@ -305,7 +309,9 @@ io::Result<DaemonConfig> loadConfig(const std::string& path) {
   if (!errors.empty()) {
     std::ostringstream msg;
     msg << path << ": " << errors.front();
-    if (errors.size() > 1) msg << " (and " << errors.size() - 1 << " more problem" << (errors.size() > 2 ? "s" : "") << ": " << errors[1] << (errors.size() > 2 ? "; ..." : "") << ")";
+    if (errors.size() > 1)
+      msg << " (and " << errors.size() - 1 << " more problem" << (errors.size() > 2 ? "s" : "")
+          << ": " << errors[1] << (errors.size() > 2 ? "; ..." : "") << ")";
     return Error{msg.str()};
   }
   return cfg;

@@ -22,18 +22,17 @@
 #include <sstream>
 #include <vector>
 
-#include "gonio/io/atomic_file.h"
-#include "gonio/io/calibration_file.h"
 #include "gonio/bus/can/socketcan.h"
 #include "gonio/camera/factory.h"
 #include "gonio/daemon/axis_runner.h"
 #include "gonio/daemon/clock.h"
+#include "gonio/io/atomic_file.h"
+#include "gonio/io/calibration_file.h"
 
 namespace gonio::daemon {
 namespace {
 
 namespace fs = std::filesystem;
-
 
 void logLine(const std::string& s) {
   std::fprintf(stderr, "goniod: %s\n", s.c_str());
@@ -48,14 +47,16 @@ io::Result<std::shared_ptr<const vision::AxisCalibration>> loadCalibration(const
   if (axis.camera.backend == "synthetic") {
     const auto& sc = axis.camera.synthetic;
     if (sc.camera.width != c->camera.width || sc.camera.height != c->camera.height)
-      return io::Error{axis.calibration_path + ": calibration is for " + std::to_string(c->camera.width) +
-                        "x" + std::to_string(c->camera.height) + " images, the camera gives " +
-                        std::to_string(sc.camera.width) + "x" + std::to_string(sc.camera.height)};
+      return io::Error{axis.calibration_path + ": calibration is for " +
+                       std::to_string(c->camera.width) + "x" + std::to_string(c->camera.height) +
+                       " images, the camera gives " + std::to_string(sc.camera.width) + "x" +
+                       std::to_string(sc.camera.height)};
     const vision::Target& t = sc.target;
     if (t.cols != c->target.cols || t.rows != c->target.rows || t.square_mm != c->target.square_mm)
-      return io::Error{axis.calibration_path + ": calibration is for a " + std::to_string(c->target.cols) +
-                        " x " + std::to_string(c->target.rows) + " target, the scene shows " +
-                        std::to_string(t.cols) + " x " + std::to_string(t.rows)};
+      return io::Error{axis.calibration_path + ": calibration is for a " +
+                       std::to_string(c->target.cols) + " x " + std::to_string(c->target.rows) +
+                       " target, the scene shows " + std::to_string(t.cols) + " x " +
+                       std::to_string(t.rows)};
   }
   return std::shared_ptr<const vision::AxisCalibration>(std::move(c));
 }
@@ -81,7 +82,8 @@ AxisSettingsState loadState(const DaemonConfig& cfg, const AxisConfig& a) {
     s.direction = n["direction"].as<int>(a.direction) >= 0 ? 1 : -1;
     s.enabled = n["enabled"].as<bool>(true);
   } catch (const YAML::Exception& e) {
-    logLine(p + ": unreadable state (" + e.msg + "); using tare 0, direction " + std::to_string(a.direction));
+    logLine(p + ": unreadable state (" + e.msg + "); using tare 0, direction " +
+            std::to_string(a.direction));
   }
   return s;
 }
@@ -94,8 +96,7 @@ void saveState(const DaemonConfig& cfg, const AxisConfig& a, const AxisSettingsS
   o << "# goniod axis state: written by goniod, survives restarts\n"
     << "tare_deg: " << s.tare_deg << "\ndirection: " << s.direction
     << "\nenabled: " << (s.enabled ? "true" : "false") << "\n";
-  if (auto st = io::writeFileAtomically(statePath(cfg, a), o.str()); !st)
-    logLine(st.error());
+  if (auto st = io::writeFileAtomically(statePath(cfg, a), o.str()); !st) logLine(st.error());
 }
 
 class Daemon {
@@ -131,13 +132,13 @@ class Daemon {
   std::uint64_t pending_dropped_ = 0;
 
   struct AxisLive {
-    bus::Measurement last;           // last published
+    bus::Measurement last;             // last published
     std::int64_t last_fresh_mono = 0;  // capture time of the last valid measurement
     std::int64_t last_any_mono = 0;    // result time of the last measurement of any status
     std::int64_t last_stale_pub = 0;
     std::int64_t last_periodic_pub = 0;
     bool stale = false;
-    bool mismatch_alarm = false;     // CalibrationMismatch bit of the last measurement
+    bool mismatch_alarm = false;  // CalibrationMismatch bit of the last measurement
   };
   std::vector<AxisLive> live_;
   std::vector<std::uint64_t> last_heartbeat_;
@@ -200,7 +201,10 @@ bool Daemon::setup() {
       return false;
     }
     if (fresh)
-      std::fprintf(session_, "axis,counter,sequence,t_capture_wall_ns,t_capture_mono_ns,t_arrival_mono_ns,t_result_mono_ns,t_published_mono_ns,valid,angle_deg,rate_deg_s,sigma_deg,points,status,truth_angle_deg,rate_valid\n");
+      std::fprintf(session_,
+                   "axis,counter,sequence,t_capture_wall_ns,t_capture_mono_ns,t_arrival_mono_ns,t_"
+                   "result_mono_ns,t_published_mono_ns,valid,angle_deg,rate_deg_s,sigma_deg,points,"
+                   "status,truth_angle_deg,rate_valid\n");
   }
 
   for (size_t i = 0; i < cfg_.axes.size(); ++i) {
@@ -211,19 +215,22 @@ bool Daemon::setup() {
       logLine("axis " + a.name + ": camera: " + why);
       return false;
     }
-    auto runner = std::make_unique<AxisRunner>(static_cast<int>(i), a, std::move(cam),
-                                               [this](const bus::Measurement& m) { onMeasurement(m); });
+    auto runner =
+        std::make_unique<AxisRunner>(static_cast<int>(i), a, std::move(cam),
+                                     [this](const bus::Measurement& m) { onMeasurement(m); });
     auto calib = loadCalibration(a);
     if (calib)
       runner->setCalibration(calib.value());
     else
-      logLine("axis " + a.name + ": " + calib.error() + "; no angle until a valid calibration is loaded (SIGHUP)");
+      logLine("axis " + a.name + ": " + calib.error() +
+              "; no angle until a valid calibration is loaded (SIGHUP)");
     settings_.push_back(loadState(cfg_, a));
     runner->setTare(settings_.back().tare_deg, settings_.back().direction);
     runner->setEnabled(settings_.back().enabled);
     if (modbus_)
-      modbus_->setAxisSettings(static_cast<int>(i), {settings_.back().tare_deg, settings_.back().direction,
-                                                     settings_.back().enabled});
+      modbus_->setAxisSettings(
+          static_cast<int>(i),
+          {settings_.back().tare_deg, settings_.back().direction, settings_.back().enabled});
     axes_.push_back(std::move(runner));
   }
   live_.resize(axes_.size());
@@ -232,7 +239,8 @@ bool Daemon::setup() {
   for (auto& l : live_) l.last_fresh_mono = now, l.last_any_mono = now;
   for (auto& r : axes_) {
     std::string why;
-    if (!r->start(&why)) logLine("axis " + r->config().name + ": camera: " + why + " (camera fault)");
+    if (!r->start(&why))
+      logLine("axis " + r->config().name + ": camera: " + why + " (camera fault)");
   }
   std::uint64_t usec = 0;
   if (sd_watchdog_enabled(0, &usec) > 0) watchdog_usec_ = static_cast<std::int64_t>(usec);
@@ -261,11 +269,13 @@ void Daemon::publish(const bus::Measurement& m) {
   if (modbus_) modbus_->update(m);
   if (session_) {
     // t_published: after the CAN write and the Modbus update (latency benchmarks).
-    std::fprintf(session_, "%d,%u,%llu,%lld,%lld,%lld,%lld,%lld,%d,%.6f,%.6f,%.6f,%u,%u,%.6f,%d\n", m.axis, m.counter,
-                 static_cast<unsigned long long>(m.sequence), static_cast<long long>(m.t_capture_wall_ns),
-                 static_cast<long long>(m.t_capture_mono_ns), static_cast<long long>(m.t_arrival_mono_ns),
-                 static_cast<long long>(m.t_result_mono_ns), static_cast<long long>(monoNs()), m.valid ? 1 : 0, m.angle_deg, m.rate_deg_s, m.sigma_deg,
-                 m.points, m.status, m.truth_angle_deg, m.rate_valid ? 1 : 0);
+    std::fprintf(
+        session_, "%d,%u,%llu,%lld,%lld,%lld,%lld,%lld,%d,%.6f,%.6f,%.6f,%u,%u,%.6f,%d\n", m.axis,
+        m.counter, static_cast<unsigned long long>(m.sequence),
+        static_cast<long long>(m.t_capture_wall_ns), static_cast<long long>(m.t_capture_mono_ns),
+        static_cast<long long>(m.t_arrival_mono_ns), static_cast<long long>(m.t_result_mono_ns),
+        static_cast<long long>(monoNs()), m.valid ? 1 : 0, m.angle_deg, m.rate_deg_s, m.sigma_deg,
+        m.points, m.status, m.truth_angle_deg, m.rate_valid ? 1 : 0);
   }
 }
 
@@ -287,15 +297,17 @@ void Daemon::drain() {
     }
     const bool alarm = (m.status & bus::kStatusCalibrationMismatch) != 0;
     if (alarm != l.mismatch_alarm)
-      logLine("axis " + axes_[m.axis]->config().name +
-              (alarm ? ": ALARM: the calibration no longer fits the images (camera moved, zoomed or "
-                       "rolled since calibration?); no angle until it fits again or a new calibration "
-                       "is loaded"
-                     : ": the calibration fits the images again; alarm cleared"));
+      logLine(
+          "axis " + axes_[m.axis]->config().name +
+          (alarm ? ": ALARM: the calibration no longer fits the images (camera moved, zoomed or "
+                   "rolled since calibration?); no angle until it fits again or a new calibration "
+                   "is loaded"
+                 : ": the calibration fits the images again; alarm cleared"));
     l.mismatch_alarm = alarm;
     // A camera fault rides on every message of that axis until it clears.
     const CameraState cs = axes_[m.axis]->cameraState();
-    if (cs == CameraState::kFailed || cs == CameraState::kEnded) m.status |= bus::kStatusCameraFault;
+    if (cs == CameraState::kFailed || cs == CameraState::kEnded)
+      m.status |= bus::kStatusCameraFault;
     publish(m);
   }
   if (!ready_sent_) {
@@ -320,7 +332,9 @@ void Daemon::tick() {
     // and then every 50 ms, so no bus keeps showing an old angle as ok.
     if (now - l.last_fresh_mono > stale_ns) {
       if (!l.stale || now - l.last_stale_pub > 50'000'000) {
-        if (!l.stale) logLine("axis " + axes_[i]->config().name + ": stale (" + cameraStateName(axes_[i]->cameraState()) + ")");
+        if (!l.stale)
+          logLine("axis " + axes_[i]->config().name + ": stale (" +
+                  cameraStateName(axes_[i]->cameraState()) + ")");
         l.stale = true;
         l.last_stale_pub = now;
         bus::Measurement m;
@@ -370,9 +384,12 @@ std::string Daemon::statusText() const {
     const auto& l = live_[i];
     if (i) o << "; ";
     o << axes_[i]->config().name << ": ";
-    if (l.stale) o << "stale (" << cameraStateName(axes_[i]->cameraState()) << ")";
-    else if (l.last.valid) o << l.last.angle_deg << " deg";
-    else o << "no angle (status 0x" << std::hex << l.last.status << std::dec << ")";
+    if (l.stale)
+      o << "stale (" << cameraStateName(axes_[i]->cameraState()) << ")";
+    else if (l.last.valid)
+      o << l.last.angle_deg << " deg";
+    else
+      o << "no angle (status 0x" << std::hex << l.last.status << std::dec << ")";
     if (l.mismatch_alarm) o << ", ALARM: calibration no longer fits (camera moved?)";
   }
   return o.str();
@@ -397,8 +414,9 @@ void Daemon::reload() {
   sd_notify(0, ("READY=1\nSTATUS=" + statusText()).c_str());
 }
 
-void Daemon::applyTare(int axis, std::optional<double> reference_deg, std::optional<double> offset_deg,
-                       std::optional<int> direction, std::optional<bool> enabled) {
+void Daemon::applyTare(int axis, std::optional<double> reference_deg,
+                       std::optional<double> offset_deg, std::optional<int> direction,
+                       std::optional<bool> enabled) {
   if (axis < 0 || axis >= static_cast<int>(axes_.size())) return;
   AxisSettingsState& s = settings_[axis];
   if (direction) s.direction = *direction >= 0 ? 1 : -1;
@@ -417,8 +435,8 @@ void Daemon::applyTare(int axis, std::optional<double> reference_deg, std::optio
   axes_[axis]->setEnabled(s.enabled);
   saveState(cfg_, axes_[axis]->config(), s);
   if (modbus_) modbus_->setAxisSettings(axis, {s.tare_deg, s.direction, s.enabled});
-  logLine("axis " + axes_[axis]->config().name + ": tare " + std::to_string(s.tare_deg) + " deg, direction " +
-          std::to_string(s.direction) + (s.enabled ? "" : ", disabled"));
+  logLine("axis " + axes_[axis]->config().name + ": tare " + std::to_string(s.tare_deg) +
+          " deg, direction " + std::to_string(s.direction) + (s.enabled ? "" : ", disabled"));
 }
 
 void Daemon::handleCanCommands() {
@@ -429,10 +447,18 @@ void Daemon::handleCanCommands() {
     if (!cmd) continue;
     using Code = bus::can::CanCommand::Code;
     switch (cmd->code) {
-      case Code::kTare: applyTare(cmd->axis, cmd->reference_deg, {}, {}, {}); break;
-      case Code::kClearTare: applyTare(cmd->axis, {}, 0.0, {}, {}); break;
-      case Code::kEnable: applyTare(cmd->axis, {}, {}, {}, true); break;
-      case Code::kDisable: applyTare(cmd->axis, {}, {}, {}, false); break;
+      case Code::kTare:
+        applyTare(cmd->axis, cmd->reference_deg, {}, {}, {});
+        break;
+      case Code::kClearTare:
+        applyTare(cmd->axis, {}, 0.0, {}, {});
+        break;
+      case Code::kEnable:
+        applyTare(cmd->axis, {}, {}, {}, true);
+        break;
+      case Code::kDisable:
+        applyTare(cmd->axis, {}, {}, {}, false);
+        break;
     }
   }
 }
@@ -443,11 +469,20 @@ void Daemon::handleModbusCommands() {
   using K = bus::modbus::CommandKind;
   for (const auto& c : modbus_->takeCommands()) {
     switch (c.kind) {
-      case K::kTare: applyTare(c.axis, 0.0, {}, {}, {}); break;
-      case K::kSetTareOffset: applyTare(c.axis, {}, c.value, {}, {}); break;
-      case K::kSetDirection: applyTare(c.axis, {}, {}, static_cast<int>(c.value), {}); break;
-      case K::kSetEnabled: applyTare(c.axis, {}, {}, {}, c.value != 0); break;
-      default: break;
+      case K::kTare:
+        applyTare(c.axis, 0.0, {}, {}, {});
+        break;
+      case K::kSetTareOffset:
+        applyTare(c.axis, {}, c.value, {}, {});
+        break;
+      case K::kSetDirection:
+        applyTare(c.axis, {}, {}, static_cast<int>(c.value), {});
+        break;
+      case K::kSetEnabled:
+        applyTare(c.axis, {}, {}, {}, c.value != 0);
+        break;
+      default:
+        break;
     }
   }
 }
@@ -457,7 +492,8 @@ int Daemon::run() {
   sd_notify(0, "STATUS=starting cameras");
   bool running = true;
   while (running) {
-    std::vector<pollfd> fds = {{signal_fd_, POLLIN, 0}, {event_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}};
+    std::vector<pollfd> fds = {
+        {signal_fd_, POLLIN, 0}, {event_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}};
     const int can_fd = can_ ? can_->receiveFd() : -1;
     const int mb_fd = modbus_ ? modbus_->commandFd() : -1;
     if (can_fd >= 0) fds.push_back({can_fd, POLLIN, 0});
@@ -470,16 +506,20 @@ int Daemon::run() {
     if (fds[0].revents & POLLIN) {
       signalfd_siginfo si;
       while (read(signal_fd_, &si, sizeof si) == sizeof si) {
-        if (si.ssi_signo == SIGHUP) reload();
-        else running = false;
+        if (si.ssi_signo == SIGHUP)
+          reload();
+        else
+          running = false;
       }
     }
     if (fds[1].revents & POLLIN) drain();
     if (fds[2].revents & POLLIN) tick();
     for (size_t k = 3; k < fds.size(); ++k) {
       if (!(fds[k].revents & POLLIN)) continue;
-      if (fds[k].fd == can_fd) handleCanCommands();
-      else if (fds[k].fd == mb_fd) handleModbusCommands();
+      if (fds[k].fd == can_fd)
+        handleCanCommands();
+      else if (fds[k].fd == mb_fd)
+        handleModbusCommands();
     }
   }
   sd_notify(0, "STOPPING=1");
@@ -531,13 +571,14 @@ int goniodMain(int argc, char** argv) {
       const AxisConfig& a = cfg->axes[i];
       auto c = loadCalibration(a);
       if (!c) {
-        std::fprintf(stderr, "goniod: %s: axes[%zu].calibration (axis %s): %s\n", cfg->path.c_str(), i,
-                     a.name.c_str(), c.error().c_str());
+        std::fprintf(stderr, "goniod: %s: axes[%zu].calibration (axis %s): %s\n", cfg->path.c_str(),
+                     i, a.name.c_str(), c.error().c_str());
         ++bad;
       }
     }
     if (bad) return 1;
-    std::printf("%s: ok (%zu axis%s)\n", config.c_str(), cfg->axes.size(), cfg->axes.size() == 1 ? "" : "es");
+    std::printf("%s: ok (%zu axis%s)\n", config.c_str(), cfg->axes.size(),
+                cfg->axes.size() == 1 ? "" : "es");
     return 0;
   }
   return runDaemon(cfg.value());

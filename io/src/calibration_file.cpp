@@ -138,7 +138,8 @@ void writeAxisNodes(cv::FileStorage& fs, const CalibrationFile& f) {
   fs.writeComment(
       "p_out (Dong 2015 eqs. 14-15): X_w = Rz(theta) (R_wt X_t + (t, 0, 0)), "
       "X_cam = R_cw X_w + T_cw; Z_w = axis, oriented by axis_direction_rule");
-  fs << "axis" << "{";
+  fs << "axis"
+     << "{";
   writeVec3(fs, "rvec_world_from_target", f.axis.rvec_world_from_target);
   writeVec3(fs, "rvec_cam_from_world", f.axis.rvec_cam_from_world);
   fs << "t_mm" << f.axis.t_mm;
@@ -174,8 +175,8 @@ std::string isoTimeNowUtc() {
 }
 
 std::string calibrationFileText(const CalibrationFile& f) {
-  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
-                                  cv::FileStorage::FORMAT_YAML);
+  cv::FileStorage fs(
+      ".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   const auto& p = f.provenance;
   fs.writeComment(f.has_axis ? "gonio single-axis calibration (Dong 2015): camera, target, axis"
                              : "gonio camera calibration (intrinsics)");
@@ -185,8 +186,8 @@ std::string calibrationFileText(const CalibrationFile& f) {
   fs << "source" << orUnknown(p.source);
   fs << "image_width" << f.camera.width;
   fs << "image_height" << f.camera.height;
-  const cv::Mat K = (cv::Mat_<double>(3, 3) << f.camera.fx, 0, f.camera.cx, 0, f.camera.fy,
-                     f.camera.cy, 0, 0, 1);
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << f.camera.fx, 0, f.camera.cx, 0, f.camera.fy, f.camera.cy, 0, 0, 1);
   fs << "camera_matrix" << K;
   cv::Mat D(1, 5, CV_64F);
   for (int i = 0; i < 5; ++i) D.at<double>(0, i) = f.camera.dist[i];
@@ -200,13 +201,15 @@ std::string calibrationFileText(const CalibrationFile& f) {
   writeStrings(fs, "frames", p.frames);
   writeDoubles(fs, "per_view_rms_px", p.per_view_rms_px);
   fs.writeComment("1-sigma of each intrinsic parameter; 0 = held fixed");
-  fs << "intrinsics_stddev" << "{";
+  fs << "intrinsics_stddev"
+     << "{";
   for (int i = 0; i < vision::CameraIntrinsics::kNumParams; ++i)
     fs << kStddevNames[i] << p.intrinsics_stddev[i];
   fs << "}";
   writeStrings(fs, "warnings", p.warnings);
   if (f.has_target || f.has_axis) {
-    fs << "target" << "{";
+    fs << "target"
+       << "{";
     fs << "type" << targetTypeName(f.target.type) << "cols" << f.target.cols << "rows"
        << f.target.rows << "square_mm" << f.target.square_mm;
     fs << "}";
@@ -287,10 +290,10 @@ Status readCamera(const cv::FileNode& root, const Reader& r, vision::CameraIntri
 
 // Provenance: optional (plain OpenCV files lack it), checked when present.
 Status readProvenanceStrings(const cv::FileNode& root, const Reader& r, CalibrationProvenance* p) {
-  for (auto [key, out] : {std::pair{"calibration_time", &p->calibration_time},
-                          std::pair{"gonio_version", &p->gonio_version},
-                          std::pair{"source", &p->source},
-                          std::pair{"intrinsics_source", &p->intrinsics_source}}) {
+  for (auto [key, out] :
+       {std::pair{"calibration_time", &p->calibration_time},
+        std::pair{"gonio_version", &p->gonio_version}, std::pair{"source", &p->source},
+        std::pair{"intrinsics_source", &p->intrinsics_source}}) {
     if (root[key].empty() || root[key].isNone()) continue;
     auto s = r.string(root[key], key);
     if (!s) return Error{s.error()};
@@ -412,7 +415,8 @@ Status readDirectionRule(const cv::FileNode& root, const Reader& r, CalibrationF
                                             "' (towards_camera, up_in_image, right_in_image)");
   auto rev = r.integer(root["axis_direction_reversed"], "axis_direction_reversed");
   if (!rev) return Error{rev.error()};
-  if (rev.value() != 0 && rev.value() != 1) return r.bad("axis_direction_reversed", "must be 0 or 1");
+  if (rev.value() != 0 && rev.value() != 1)
+    return r.bad("axis_direction_reversed", "must be 0 or 1");
   f->direction_rule = *rule;
   f->direction_reversed = rev.value() == 1;
   if (vision::followsAxisDirectionRule(f->axis.axisDirectionInCamera(), *rule) ==
@@ -474,7 +478,8 @@ Status readAxisNodes(const cv::FileNode& root, const Reader& r, CalibrationFile*
   return okStatus();
 }
 
-Result<cv::FileNode> openRoot(const std::string& path, const std::string& text, cv::FileStorage* fs) {
+Result<cv::FileNode> openRoot(const std::string& path, const std::string& text,
+                              cv::FileStorage* fs) {
   try {
     fs->open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
@@ -505,15 +510,18 @@ Result<CalibrationFile> parseCalibrationText(const std::string& text, const std:
     // A gonio file cut inside a value often does not parse: say so plainly.
     if (text.find("\nkind: ") != std::string::npos &&
         text.find(std::string("\n") + kEndNode + ": ") == std::string::npos)
-      return Error{incompleteMessage(r, text.find("\nkind: axis") != std::string::npos,
-                                     "missing node '" + std::string(kEndNode) + ": " + kEndValue + "'")};
+      return Error{
+          incompleteMessage(r, text.find("\nkind: axis") != std::string::npos,
+                            "missing node '" + std::string(kEndNode) + ": " + kEndValue + "'")};
     return Error{root.error()};
   }
   if (auto st = checkComplete(root.value(), text, r); !st) return Error{st.error()};
   CalibrationFile f;
   if (auto st = readCamera(root.value(), r, &f.camera); !st) return Error{st.error()};
-  if (auto st = readProvenanceStrings(root.value(), r, &f.provenance); !st) return Error{st.error()};
-  if (auto st = readProvenanceNumbers(root.value(), r, &f.provenance); !st) return Error{st.error()};
+  if (auto st = readProvenanceStrings(root.value(), r, &f.provenance); !st)
+    return Error{st.error()};
+  if (auto st = readProvenanceNumbers(root.value(), r, &f.provenance); !st)
+    return Error{st.error()};
   if (const cv::FileNode t = root.value()["target"]; !t.empty()) {
     if (auto st = readTarget(t, r, &f.target); !st) return Error{st.error()};
     f.has_target = true;
@@ -530,8 +538,9 @@ Result<CalibrationFile> readAxisCalibrationFile(const std::string& path) {
   auto f = readCalibrationFile(path);
   if (!f) return f;
   if (!f->has_axis)
-    return Error{path + ": missing node 'axis' (an intrinsics-only calibration; make an axis "
-                        "calibration with gonio calibrate axis)"};
+    return Error{path +
+                 ": missing node 'axis' (an intrinsics-only calibration; make an axis "
+                 "calibration with gonio calibrate axis)"};
   return f;
 }
 

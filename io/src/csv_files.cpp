@@ -212,7 +212,9 @@ Status writeAnglesCsv(const std::string& path, const std::vector<AngleRow>& rows
 Result<std::vector<AngleRow>> readAnglesCsv(const std::string& path) {
   auto lines = csvLines(path);
   if (!lines) return Error{lines.error()};
-  if (auto st = checkHeader(path, lines.value(), {"frame", "angle_deg", "sigma_deg", "status", "points"}); !st)
+  if (auto st =
+          checkHeader(path, lines.value(), {"frame", "angle_deg", "sigma_deg", "status", "points"});
+      !st)
     return Error{st.error()};
   const auto& header = lines->at(0).fields;
   const size_t ncols = header.size();
@@ -233,17 +235,21 @@ Result<std::vector<AngleRow>> readAnglesCsv(const std::string& path) {
     double v = 0;
     if (!f[1].empty()) {
       if (!parseDouble(f[1], &v)) return Error{at + "angle_deg is not a number: '" + f[1] + "'"};
-      if (!(v > -180.0 && v <= 180.0)) return Error{at + "angle_deg " + f[1] + " is outside (-180, 180]"};
+      if (!(v > -180.0 && v <= 180.0))
+        return Error{at + "angle_deg " + f[1] + " is outside (-180, 180]"};
       r.angle_deg = v;
     }
     if (!f[2].empty()) {
-      if (!parseDouble(f[2], &v) || v < 0) return Error{at + "sigma_deg is not a non-negative number: '" + f[2] + "'"};
+      if (!parseDouble(f[2], &v) || v < 0)
+        return Error{at + "sigma_deg is not a non-negative number: '" + f[2] + "'"};
       r.sigma_deg = v;
     }
     if (r.status == "ok" && !r.angle_deg) return Error{at + "status ok but no angle_deg"};
-    if (r.status != "ok" && r.angle_deg) return Error{at + "angle_deg given but status is '" + r.status + "'"};
+    if (r.status != "ok" && r.angle_deg)
+      return Error{at + "angle_deg given but status is '" + r.status + "'"};
     long p = 0;
-    if (!parseInt(f[4], &p) || p < 0) return Error{at + "points is not a non-negative integer: '" + f[4] + "'"};
+    if (!parseInt(f[4], &p) || p < 0)
+      return Error{at + "points is not a non-negative integer: '" + f[4] + "'"};
     r.points = static_cast<int>(p);
     if (has_rms && !f[5].empty()) {
       if (!parseDouble(f[5], &v)) return Error{at + "rms_px is not a number: '" + f[5] + "'"};
@@ -257,14 +263,16 @@ Result<std::vector<AngleRow>> readAnglesCsv(const std::string& path) {
 std::string truthCsvText(const std::vector<TruthRow>& rows) {
   std::string s = "frame,angle_deg,occluded\n";
   for (const auto& r : rows)
-    s += r.frame + "," + fmt(r.angle_deg, 9) + "," + (r.occluded.value_or(false) ? "1" : "0") + "\n";
+    s +=
+        r.frame + "," + fmt(r.angle_deg, 9) + "," + (r.occluded.value_or(false) ? "1" : "0") + "\n";
   return s;
 }
 
 Result<std::vector<TruthRow>> readTruthCsv(const std::string& path) {
   auto lines = csvLines(path);
   if (!lines) return Error{lines.error()};
-  if (auto st = checkHeader(path, lines.value(), {"frame", "angle_deg"}); !st) return Error{st.error()};
+  if (auto st = checkHeader(path, lines.value(), {"frame", "angle_deg"}); !st)
+    return Error{st.error()};
   const auto& header = lines->at(0).fields;
   int occ_col = -1;
   for (size_t i = 2; i < header.size(); ++i)
@@ -279,12 +287,16 @@ Result<std::vector<TruthRow>> readTruthCsv(const std::string& path) {
     TruthRow r;
     r.frame = f[0];
     if (r.frame.empty()) return Error{at + "empty frame name"};
-    if (!parseDouble(f[1], &r.angle_deg)) return Error{at + "angle_deg is not a number: '" + f[1] + "'"};
+    if (!parseDouble(f[1], &r.angle_deg))
+      return Error{at + "angle_deg is not a number: '" + f[1] + "'"};
     if (occ_col >= 0) {
       const std::string& o = f[occ_col];
-      if (o == "1" || o == "true") r.occluded = true;
-      else if (o == "0" || o == "false") r.occluded = false;
-      else return Error{at + "occluded must be 0 or 1, got '" + o + "'"};
+      if (o == "1" || o == "true")
+        r.occluded = true;
+      else if (o == "0" || o == "false")
+        r.occluded = false;
+      else
+        return Error{at + "occluded must be 0 or 1, got '" + o + "'"};
     }
     rows.push_back(r);
   }

@@ -14,12 +14,14 @@ namespace fs = std::filesystem;
 Result<std::vector<ImageFile>> listImages(const std::string& dir) {
   std::error_code ec;
   if (!fs::exists(dir, ec)) return Error{dir + ": no such folder"};
-  if (!fs::is_directory(dir, ec)) return Error{dir + ": not a folder (--images wants a folder of PNG/JPEG files)"};
+  if (!fs::is_directory(dir, ec))
+    return Error{dir + ": not a folder (--images wants a folder of PNG/JPEG files)"};
   std::map<std::string, std::string> by_frame;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (!e.is_regular_file()) continue;
     std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
     if (ext != ".png" && ext != ".jpg" && ext != ".jpeg") continue;
     const std::string frame = e.path().stem().string();
     if (by_frame.count(frame))

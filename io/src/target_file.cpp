@@ -12,7 +12,8 @@ namespace gonio::io {
 
 const char* targetTypeName(vision::Target::Type type) {
   switch (type) {
-    case vision::Target::Type::kCheckerboard: return "checkerboard";
+    case vision::Target::Type::kCheckerboard:
+      return "checkerboard";
   }
   return "unknown";
 }

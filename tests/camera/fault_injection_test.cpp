@@ -64,8 +64,10 @@ std::string checkStall(const std::vector<Call>& calls, double begin_s, double en
       if (c.at_s < begin_s - 0.03 || c.at_s > end_s + 0.03)
         why << "a timeout outside the stall, at " << c.at_s << "; ";
     } else if (c.status == FrameStatus::kOk) {
-      if (c.at_s < (begin_s + end_s) / 2) last_before = std::max(last_before, c.at_s);
-      else first_after = std::min(first_after, c.at_s);
+      if (c.at_s < (begin_s + end_s) / 2)
+        last_before = std::max(last_before, c.at_s);
+      else
+        first_after = std::min(first_after, c.at_s);
       // (times count from the first frame, a few ms after start() under load)
       if (c.at_s > begin_s + 0.01 && c.at_s < end_s - 0.01)
         why << "a frame captured during the stall, at " << c.at_s << "; ";

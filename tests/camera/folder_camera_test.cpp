@@ -1,13 +1,13 @@
 // FolderCamera: order, loop / once, undecodable files, missing folders,
 // pacing and as-fast-as-possible throughput.
 #include <gtest/gtest.h>
+#include <time.h>
 
 #include <algorithm>
 #include <fstream>
-#include <sstream>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 #include <thread>
-#include <time.h>
 
 #include "camera_test_util.h"
 #include "gonio/camera/factory.h"
@@ -26,8 +26,10 @@ void writeImages(const TempDir& dir, const std::vector<std::string>& names, int 
   for (std::size_t i = 0; i < names.size(); ++i) {
     const int g = static_cast<int>(10 * i + 5);
     cv::Mat m;
-    if (i % 2 == 0) m = cv::Mat(h, w, CV_8UC1, cv::Scalar(g));
-    else m = cv::Mat(h, w, CV_8UC3, cv::Scalar(g, g, g));
+    if (i % 2 == 0)
+      m = cv::Mat(h, w, CV_8UC1, cv::Scalar(g));
+    else
+      m = cv::Mat(h, w, CV_8UC3, cv::Scalar(g, g, g));
     ASSERT_TRUE(cv::imwrite(dir.file(names[i]), m)) << names[i];
   }
 }
@@ -230,8 +232,7 @@ std::string pacedRun(const TempDir& dir) {
   clock_gettime(CLOCK_REALTIME, &wall);
   const double offset_now_ns = (wall.tv_sec - mono.tv_sec) * 1e9 + (wall.tv_nsec - mono.tv_nsec);
   const double offset_frame_ns = static_cast<double>(f.t_capture_wall_ns - f.t_capture_mono_ns);
-  if (std::abs(offset_frame_ns - offset_now_ns) > 5e6)
-    why << "wall stamp is not CLOCK_REALTIME; ";
+  if (std::abs(offset_frame_ns - offset_now_ns) > 5e6) why << "wall stamp is not CLOCK_REALTIME; ";
   return why.str();
 }
 

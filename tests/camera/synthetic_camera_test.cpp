@@ -173,9 +173,9 @@ TEST(SyntheticCamera, RingServesPrerenderedAnglesInOrderAsFastAsPossible) {
   ASSERT_TRUE(cam->start());
   std::vector<Frame> first = grab(*cam, 4);
   ASSERT_EQ(first.size(), 4u);
-  EXPECT_EQ(cv::norm(first[3].image, renderAt(c, a3, c.synthetic.render.seed + 3).image,
-                     cv::NORM_INF),
-            0);
+  EXPECT_EQ(
+      cv::norm(first[3].image, renderAt(c, a3, c.synthetic.render.seed + 3).image, cv::NORM_INF),
+      0);
 }
 
 TEST(SyntheticCamera, FrameTimesItCannotRenderInTimeAreMissedNotMislabelled) {

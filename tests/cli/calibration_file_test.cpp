@@ -5,6 +5,8 @@
 // (GCC bug 105329); nothing here overlaps.
 #pragma GCC diagnostic ignored "-Wrestrict"
 
+#include "gonio/io/calibration_file.h"
+
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -13,9 +15,8 @@
 #include <map>
 
 #include "cli_util.h"
-#include "gonio/io/calibration_file.h"
-#include "gonio/io/csv_files.h"
 #include "gonio/cli/scenes.h"
+#include "gonio/io/csv_files.h"
 
 namespace gonio::cli {
 
@@ -35,13 +36,15 @@ RunResult gonio(const TempDir& dir, const std::vector<std::string>& args) {
 // A real axis calibration (with its covariance) and an intrinsics file, made
 // by the binary from a simulated oblique sequence.
 void makeCalibrations(const TempDir& d) {
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--placement", "oblique",
-                          "--calibration-frames", "8", "--frames", "10", "--point-noise", "0.05",
-                          "--seed", "2"}));
-  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
-                          "sim/calib_points.csv", "--image-size", "640x480", "--out", "axis.yaml"}));
-  ASSERT_RUN_OK(gonio(d, {"calibrate", "intrinsics", "--target", "sim/target.yaml", "--points",
-                          "sim/calib_points.csv", "--image-size", "640x480", "--out", "intr.yaml"}));
+  ASSERT_RUN_OK(gonio(
+      d, {"simulate", "--out", "sim", "--points-only", "--placement", "oblique",
+          "--calibration-frames", "8", "--frames", "10", "--point-noise", "0.05", "--seed", "2"}));
+  ASSERT_RUN_OK(
+      gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
+                "sim/calib_points.csv", "--image-size", "640x480", "--out", "axis.yaml"}));
+  ASSERT_RUN_OK(
+      gonio(d, {"calibrate", "intrinsics", "--target", "sim/target.yaml", "--points",
+                "sim/calib_points.csv", "--image-size", "640x480", "--out", "intr.yaml"}));
 }
 
 // Every proper prefix of `path`'s text is refused with a one-line message
@@ -70,8 +73,8 @@ void expectEveryCutRefused(const TempDir& d, const std::string& path, bool axis,
       continue;
     }
     if (r.error().rfind(cut, 0) != 0 || r.error().find('\n') != std::string::npos)
-      ADD_FAILURE() << "cut to " << n << " bytes: the message does not start with the file: "
-                    << r.error();
+      ADD_FAILURE() << "cut to " << n
+                    << " bytes: the message does not start with the file: " << r.error();
   }
   EXPECT_EQ(accepted, 0) << "of " << text.size() << " cuts of " << path;
 }
@@ -118,7 +121,7 @@ TEST(CalibrationFileCut, OldFileWithoutTheNewNodesSaysHowToRegenerate) {
   const auto cov = text.find("# covariance");
   ASSERT_NE(rule, std::string::npos);
   ASSERT_NE(cov, std::string::npos);
-  text.erase(rule, cov - rule);                  // no axis_direction_* nodes
+  text.erase(rule, cov - rule);                   // no axis_direction_* nodes
   text.erase(text.find("# required last node"));  // and no end marker
   spit(d / "old.yaml", text);
   auto r = readAxisCalibrationFile(d / "old.yaml");
@@ -266,10 +269,11 @@ TEST(SignRule, EveryPlacementMeasuresItsTruth) {
   for (const char* placement : {"dong", "oblique", "edge-on", "in-plane"}) {
     TempDir d;
     ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--placement", placement,
-                            "--calibration-frames", "10", "--frames", "20", "--point-noise",
-                            "0.05", "--seed", "8"}));
-    std::vector<std::string> args = {"calibrate", "axis", "--target", "sim/target.yaml",
-                                      "--points", "sim/calib_points.csv", "--out", "axis.yaml"};
+                            "--calibration-frames", "10", "--frames", "20", "--point-noise", "0.05",
+                            "--seed", "8"}));
+    std::vector<std::string> args = {"calibrate",       "axis",     "--target",
+                                     "sim/target.yaml", "--points", "sim/calib_points.csv",
+                                     "--out",           "axis.yaml"};
     // An in-plane board does not determine the intrinsics: give the true ones.
     for (const char* a : {"--intrinsics", "sim/truth_axis.yaml"}) args.push_back(a);
     ASSERT_RUN_OK(gonio(d, args));
@@ -283,13 +287,13 @@ TEST(SignRule, EveryPlacementMeasuresItsTruth) {
 TEST(SignRule, ReverseDirectionNegatesTheAnglesAndIsRecorded) {
   TempDir d;
   makeCalibrations(d);
-  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
-                          "sim/calib_points.csv", "--image-size", "640x480", "--direction",
-                          "reverse", "--out", "rev.yaml"}));
+  ASSERT_RUN_OK(gonio(
+      d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "sim/calib_points.csv",
+          "--image-size", "640x480", "--direction", "reverse", "--out", "rev.yaml"}));
   const std::string text = slurp(d / "rev.yaml");
   EXPECT_CONTAINS(text, "axis_direction_rule: up_in_image\naxis_direction_reversed: 1\n");
-  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "rev.yaml", "--points",
-                          "sim/test_points.csv", "--out", "rev.csv"}));
+  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "rev.yaml", "--points", "sim/test_points.csv",
+                          "--out", "rev.csv"}));
   ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--points",
                           "sim/test_points.csv", "--out", "fwd.csv"}));
   const Angles fwd = readAngles(d, "sim/truth.csv", "fwd.csv");
@@ -302,9 +306,9 @@ TEST(SignRule, ReverseDirectionNegatesTheAnglesAndIsRecorded) {
     EXPECT_NEAR(*row.angle_deg, -*it->second.angle_deg, 0.005) << frame;
   }
   EXPECT_GE(both, 8);
-  const auto bad = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
-                             "sim/calib_points.csv", "--image-size", "640x480", "--direction",
-                             "left", "--out", "x.yaml"});
+  const auto bad = gonio(
+      d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "sim/calib_points.csv",
+          "--image-size", "640x480", "--direction", "left", "--out", "x.yaml"});
   EXPECT_EQ(bad.code, 2) << test::describe(bad);
   EXPECT_CONTAINS(bad.err, "--direction");
 }

@@ -14,7 +14,7 @@
 #include <vector>
 
 // `haystack` contains `needle` (no gmock in the test link).
-#define EXPECT_CONTAINS(haystack, needle)                                          \
+#define EXPECT_CONTAINS(haystack, needle)                                       \
   EXPECT_NE(std::string(haystack).find(std::string(needle)), std::string::npos) \
       << "expected to find \"" << (needle) << "\" in \"" << (haystack) << "\""
 
@@ -104,8 +104,10 @@ struct RunResult {
 inline std::string quote(const std::string& s) {
   std::string q = "'";
   for (char c : s) {
-    if (c == '\'') q += "'\\''";
-    else q += c;
+    if (c == '\'')
+      q += "'\\''";
+    else
+      q += c;
   }
   return q + "'";
 }

@@ -89,19 +89,22 @@ Comparison compare(const std::string& truth_csv, const std::string& angles_csv, 
 
 TEST(Contract, PointsPipelineRecoversTheAngles) {
   TempDir d;
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--calibration-frames", "12",
-                          "--frames", "30", "--occluded-fraction", "0.4", "--point-noise", "0.05",
-                          "--seed", "3"}));
-  for (const char* f : {"truth.csv", "target.yaml", "truth_axis.yaml", "calib_points.csv", "test_points.csv"})
+  ASSERT_RUN_OK(gonio(
+      d, {"simulate", "--out", "sim", "--points-only", "--calibration-frames", "12", "--frames",
+          "30", "--occluded-fraction", "0.4", "--point-noise", "0.05", "--seed", "3"}));
+  for (const char* f :
+       {"truth.csv", "target.yaml", "truth_axis.yaml", "calib_points.csv", "test_points.csv"})
     EXPECT_TRUE(fs::exists(d / (std::string("sim/") + f))) << f;
-  const auto cal = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
-                             "sim/calib_points.csv", "--image-size", "640x480", "--out", "axis.yaml"});
+  const auto cal =
+      gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
+                "sim/calib_points.csv", "--image-size", "640x480", "--out", "axis.yaml"});
   ASSERT_RUN_OK(cal);
   EXPECT_CONTAINS(cal.out, "axis.yaml");
-  const auto me = gonio(d, {"measure", "--calibration", "axis.yaml", "--points", "sim/test_points.csv",
-                            "--out", "angles.csv"});
+  const auto me = gonio(d, {"measure", "--calibration", "axis.yaml", "--points",
+                            "sim/test_points.csv", "--out", "angles.csv"});
   ASSERT_RUN_OK(me);
-  EXPECT_EQ(test::lines(slurp(d / "angles.csv"))[0], "frame,angle_deg,sigma_deg,status,points,rms_px");
+  EXPECT_EQ(test::lines(slurp(d / "angles.csv"))[0],
+            "frame,angle_deg,sigma_deg,status,points,rms_px");
   const Comparison c = compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
   EXPECT_EQ(c.answered_unoccluded, c.unoccluded);
   EXPECT_GE(c.answered_occluded, 0.85 * c.occluded);
@@ -127,13 +130,14 @@ TEST(Contract, MeasureWithTheTrueCalibrationIsAccurate) {
 // given, here the true ones (an axis file is accepted as intrinsics).
 TEST(Contract, InPlaneBoardOverTheWholeTurn) {
   TempDir d;
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--placement", "in-plane",
-                          "--calibration-frames", "12", "--frames", "36", "--point-noise", "0.05",
-                          "--seed", "5"}));
-  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
-                          "sim/calib_points.csv", "--intrinsics", "sim/truth_axis.yaml", "--out", "axis.yaml"}));
-  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--points", "sim/test_points.csv",
-                          "--out", "angles.csv"}));
+  ASSERT_RUN_OK(gonio(
+      d, {"simulate", "--out", "sim", "--points-only", "--placement", "in-plane",
+          "--calibration-frames", "12", "--frames", "36", "--point-noise", "0.05", "--seed", "5"}));
+  ASSERT_RUN_OK(gonio(
+      d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "sim/calib_points.csv",
+          "--intrinsics", "sim/truth_axis.yaml", "--out", "axis.yaml"}));
+  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--points",
+                          "sim/test_points.csv", "--out", "angles.csv"}));
   const Comparison c = compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
   EXPECT_EQ(c.answered_unoccluded, c.unoccluded);
 }
@@ -150,15 +154,16 @@ TEST(Contract, IntrinsicsThenAxisWithGivenIntrinsics) {
   EXPECT_CONTAINS(intr, "kind: intrinsics");
   EXPECT_CONTAINS(intr, "camera_matrix: !!opencv-matrix");
   EXPECT_CONTAINS(intr, "loss: welsch");
-  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--intrinsics", "intr.yaml",
-                          "--refine-intrinsics", "--points", "sim/calib_points.csv", "--out", "axis.yaml"}));
+  ASSERT_RUN_OK(
+      gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--intrinsics", "intr.yaml",
+                "--refine-intrinsics", "--points", "sim/calib_points.csv", "--out", "axis.yaml"}));
   EXPECT_CONTAINS(slurp(d / "axis.yaml"), "intrinsics_source: \"given, refined\"");
   const auto diff = gonio(d, {"diff", "axis.yaml", "sim/truth_axis.yaml"});
   ASSERT_RUN_OK(diff);
   const double dbar = std::stod(diff.out);
   EXPECT_LT(dbar, 10.0) << diff.out;  // one rotation sequence: focal length and distance trade off
-  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--points", "sim/test_points.csv",
-                          "--out", "angles.csv"}));
+  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--points",
+                          "sim/test_points.csv", "--out", "angles.csv"}));
   const Comparison c = compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
   EXPECT_GT(c.answered_unoccluded, 0);
 }
@@ -176,19 +181,19 @@ TEST(Contract, DiffOfAFileWithItselfIsZero) {
 // Rendered images, calibrated from the images as a user would.
 TEST(Contract, ImagePipelineRecoversTheAngles) {
   TempDir d;
-  const auto sim = gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "10", "--frames", "10",
-                             "--occluded-fraction", "0.3", "--blur", "0.8", "--noise", "1.5",
+  const auto sim = gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "10", "--frames",
+                             "10", "--occluded-fraction", "0.3", "--blur", "0.8", "--noise", "1.5",
                              "--exposure-jitter", "0.2", "--seed", "8"});
   ASSERT_RUN_OK(sim);
   EXPECT_CONTAINS(sim.err, "simulate: rendering 1/20 calib/c000.png");
   EXPECT_TRUE(fs::exists(d / "sim/calib/c000.png"));
   EXPECT_TRUE(fs::exists(d / "sim/test/t009.png"));
-  const auto cal = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images", "sim/calib",
-                             "--out", "axis.yaml"});
+  const auto cal = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images",
+                             "sim/calib", "--out", "axis.yaml"});
   ASSERT_RUN_OK(cal);
   EXPECT_CONTAINS(cal.err, "calibrate: detecting 1/10 c000.png");
-  const auto me = gonio(d, {"measure", "--calibration", "axis.yaml", "--images", "sim/test",
-                            "--out", "angles.csv"});
+  const auto me = gonio(
+      d, {"measure", "--calibration", "axis.yaml", "--images", "sim/test", "--out", "angles.csv"});
   ASSERT_RUN_OK(me);
   EXPECT_CONTAINS(me.err, "measure: 10/10 t009.png");
   const Comparison c = compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
@@ -200,11 +205,13 @@ TEST(Contract, ImagePipelineRecoversTheAngles) {
 // and whatever is answered must be right.
 TEST(Contract, ImagePipelineEdgeOnWithDistortion) {
   TempDir d;
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--placement", "edge-on", "--distortion", "mild",
-                          "--calibration-frames", "10", "--frames", "12", "--occluded-fraction", "0.4",
-                          "--blur", "0.8", "--noise", "1.5", "--seed", "9", "-q"}));
-  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images", "sim/calib",
-                          "--out", "axis.yaml", "-q"}));
+  ASSERT_RUN_OK(gonio(d, {"simulate", "--out",        "sim",  "--placement",
+                          "edge-on",  "--distortion", "mild", "--calibration-frames",
+                          "10",       "--frames",     "12",   "--occluded-fraction",
+                          "0.4",      "--blur",       "0.8",  "--noise",
+                          "1.5",      "--seed",       "9",    "-q"}));
+  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images",
+                          "sim/calib", "--out", "axis.yaml", "-q"}));
   ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--images", "sim/test", "--out",
                           "angles.csv", "-q"}));
   compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
@@ -225,11 +232,14 @@ TEST(Contract, ImagePipelineEdgeOnWithDistortion) {
 // In-plane board over the whole turn from images (intrinsics given).
 TEST(Contract, ImagePipelineInPlaneWholeTurn) {
   TempDir d;
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--placement", "in-plane", "--distortion", "mild",
-                          "--calibration-frames", "10", "--frames", "12", "--occluded-fraction", "0.4",
-                          "--blur", "0.8", "--noise", "1.5", "--seed", "10", "-q"}));
-  ASSERT_RUN_OK(gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--intrinsics",
-                          "sim/truth_axis.yaml", "--images", "sim/calib", "--out", "axis.yaml", "-q"}));
+  ASSERT_RUN_OK(gonio(d, {"simulate", "--out",        "sim",  "--placement",
+                          "in-plane", "--distortion", "mild", "--calibration-frames",
+                          "10",       "--frames",     "12",   "--occluded-fraction",
+                          "0.4",      "--blur",       "0.8",  "--noise",
+                          "1.5",      "--seed",       "10",   "-q"}));
+  ASSERT_RUN_OK(
+      gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--intrinsics",
+                "sim/truth_axis.yaml", "--images", "sim/calib", "--out", "axis.yaml", "-q"}));
   ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "axis.yaml", "--images", "sim/test", "--out",
                           "angles.csv", "-q"}));
   const Comparison c = compare(d / "sim/truth.csv", d / "angles.csv", 0.05);
@@ -269,29 +279,31 @@ TEST(Contract, FrameWithoutBoardIsSkippedWithAWarningOrAnErrorWhenStrict) {
   ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--calibration-frames", "8",
                           "--frames", "1"}));
   writeThinnedPoints(d, "c003");
-  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "thin.csv",
-                           "--image-size", "640x480", "--out", "axis.yaml"});
+  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
+                           "thin.csv", "--image-size", "640x480", "--out", "axis.yaml"});
   ASSERT_RUN_OK(r);
   EXPECT_CONTAINS(r.err, "gonio: warning: thin.csv: frame 'c003' has only 3 points");
-  auto strict = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "thin.csv",
-                          "--image-size", "640x480", "--strict", "--out", "strict.yaml"});
+  auto strict =
+      gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "thin.csv",
+                "--image-size", "640x480", "--strict", "--out", "strict.yaml"});
   expectCleanFailure(strict, 1, "thin.csv", d / "strict.yaml");
   EXPECT_CONTAINS(strict.err, "c003");
 }
 
 TEST(Contract, ImageWithoutBoardIsSkippedWithAWarningOrAnErrorWhenStrict) {
   TempDir d;
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "6", "--frames", "1", "-q"}));
+  ASSERT_RUN_OK(
+      gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "6", "--frames", "1", "-q"}));
   cv::imwrite(d / "sim/calib/c003b.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(110)));
-  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images", "sim/calib",
-                           "--out", "axis.yaml"});
+  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images",
+                           "sim/calib", "--out", "axis.yaml"});
   ASSERT_RUN_OK(r);
   EXPECT_CONTAINS(r.err, "gonio: warning: sim/calib/c003b.png: no board found");
   auto cal = readAxisCalibrationFile(d / "axis.yaml");
   ASSERT_TRUE(cal.ok()) << cal.error();
   EXPECT_EQ(cal->provenance.frames.size(), 6u);  // c003b not among them
-  const auto strict = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images", "sim/calib",
-                                "--strict", "--out", "strict.yaml"});
+  const auto strict = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images",
+                                "sim/calib", "--strict", "--out", "strict.yaml"});
   expectCleanFailure(strict, 1, "sim/calib/c003b.png", d / "strict.yaml");
   const auto intr = gonio(d, {"calibrate", "intrinsics", "--target", "sim/target.yaml", "--images",
                               "sim/calib", "--strict", "--out", "intr.yaml"});
@@ -303,8 +315,8 @@ TEST(Contract, ReferenceFrameWithoutBoardIsAnError) {
   ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--calibration-frames", "8",
                           "--frames", "1"}));
   writeThinnedPoints(d, "c000");
-  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "thin.csv",
-                           "--image-size", "640x480", "--out", "axis.yaml"});
+  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
+                           "thin.csv", "--image-size", "640x480", "--out", "axis.yaml"});
   expectCleanFailure(r, 1, "thin.csv", d / "axis.yaml");
   EXPECT_CONTAINS(r.err, "reference");
 }
@@ -320,14 +332,15 @@ TEST(Contract, CalibrationWithLargeResidualsIsRefused) {
     const std::string& l = ls[i];
     if (l.rfind("c002,", 0) == 0 || l.rfind("c004,", 0) == 0 || l.rfind("c006,", 0) == 0) {
       const auto comma = l.rfind(',');
-      out += l.substr(0, comma + 1) + std::to_string(std::stoi(l.substr(comma + 1)) * 5 % 48) + "\n";
+      out +=
+          l.substr(0, comma + 1) + std::to_string(std::stoi(l.substr(comma + 1)) * 5 % 48) + "\n";
     } else {
       out += l + "\n";
     }
   }
   spit(d / "bad.csv", out);
-  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "bad.csv",
-                           "--image-size", "640x480", "--out", "axis.yaml"});
+  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
+                           "bad.csv", "--image-size", "640x480", "--out", "axis.yaml"});
   expectCleanFailure(r, 1, "bad.csv", d / "axis.yaml");
 }
 
@@ -336,8 +349,8 @@ TEST(Contract, CalibrationWithLargeResidualsIsRefused) {
 class BadInput : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--calibration-frames", "6",
-                            "--frames", "2"}));
+    ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--points-only", "--calibration-frames",
+                            "6", "--frames", "2"}));
   }
   RunResult axisFromPoints(const std::string& target, const std::string& points) {
     return gonio(d, {"calibrate", "axis", "--target", target, "--points", points, "--image-size",
@@ -347,8 +360,8 @@ class BadInput : public ::testing::Test {
 };
 
 TEST_F(BadInput, MissingTargetFile) {
-  expectCleanFailure(axisFromPoints("nope.yaml", "sim/calib_points.csv"), 1, "nope.yaml: no such file",
-                     d / "axis.yaml");
+  expectCleanFailure(axisFromPoints("nope.yaml", "sim/calib_points.csv"), 1,
+                     "nope.yaml: no such file", d / "axis.yaml");
 }
 
 TEST_F(BadInput, UnknownTargetType) {
@@ -360,7 +373,8 @@ TEST_F(BadInput, UnknownTargetType) {
 
 TEST_F(BadInput, MalformedTargetFile) {
   spit(d / "t.yaml", "type: checkerboard\ncols: [6\n");
-  expectCleanFailure(axisFromPoints("t.yaml", "sim/calib_points.csv"), 1, "t.yaml", d / "axis.yaml");
+  expectCleanFailure(axisFromPoints("t.yaml", "sim/calib_points.csv"), 1, "t.yaml",
+                     d / "axis.yaml");
 }
 
 TEST_F(BadInput, MissingPointsFile) {
@@ -409,8 +423,8 @@ TEST_F(BadInput, ImagesWithNoBoard) {
                            "--out", "axis.yaml"});
   expectCleanFailure(r, 1, "img/a.png", d / "axis.yaml");
   EXPECT_CONTAINS(r.err, "no board");
-  const auto ri = gonio(d, {"calibrate", "intrinsics", "--target", "sim/target.yaml", "--images", "img",
-                            "--out", "intr.yaml"});
+  const auto ri = gonio(d, {"calibrate", "intrinsics", "--target", "sim/target.yaml", "--images",
+                            "img", "--out", "intr.yaml"});
   expectCleanFailure(ri, 1, "img", d / "intr.yaml");
 }
 
@@ -429,9 +443,9 @@ TEST_F(BadInput, MissingImageFolder) {
 }
 
 TEST_F(BadInput, UnknownLossIsAUsageError) {
-  const auto r = gonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points",
-                           "sim/calib_points.csv", "--image-size", "640x480", "--loss", "tukey",
-                           "--out", "axis.yaml"});
+  const auto r = gonio(
+      d, {"calibrate", "axis", "--target", "sim/target.yaml", "--points", "sim/calib_points.csv",
+          "--image-size", "640x480", "--loss", "tukey", "--out", "axis.yaml"});
   expectCleanFailure(r, 2, "--loss", d / "axis.yaml");
   EXPECT_CONTAINS(r.err, "tukey");
 }
@@ -450,8 +464,8 @@ TEST_F(BadInput, MissingRequiredOptionIsAUsageError) {
 }
 
 TEST_F(BadInput, MissingCalibrationFile) {
-  const auto r = gonio(d, {"measure", "--calibration", "axis.yaml", "--points", "sim/test_points.csv",
-                           "--out", "angles.csv"});
+  const auto r = gonio(d, {"measure", "--calibration", "axis.yaml", "--points",
+                           "sim/test_points.csv", "--out", "angles.csv"});
   expectCleanFailure(r, 1, "axis.yaml: no such file", d / "angles.csv");
 }
 
@@ -461,8 +475,8 @@ TEST_F(BadInput, IntrinsicsFileGivenToMeasure) {
   text = text.substr(0, text.find("# p_out")) + "end_of_calibration: complete\n";
   text.replace(text.find("kind: axis"), 10, "kind: intrinsics");
   spit(d / "intr.yaml", text);
-  const auto r = gonio(d, {"measure", "--calibration", "intr.yaml", "--points", "sim/test_points.csv",
-                           "--out", "angles.csv"});
+  const auto r = gonio(d, {"measure", "--calibration", "intr.yaml", "--points",
+                           "sim/test_points.csv", "--out", "angles.csv"});
   expectCleanFailure(r, 1, "intr.yaml", d / "angles.csv");
   EXPECT_CONTAINS(r.err, "'axis'");
 }
@@ -471,8 +485,8 @@ TEST_F(BadInput, MalformedCalibrationNode) {
   std::string text = slurp(d / "sim/truth_axis.yaml");
   text.replace(text.find("t_mm: "), 6, "t_mm: far\n   x: ");
   spit(d / "bad.yaml", text);
-  const auto r = gonio(d, {"measure", "--calibration", "bad.yaml", "--points", "sim/test_points.csv",
-                           "--out", "angles.csv"});
+  const auto r = gonio(d, {"measure", "--calibration", "bad.yaml", "--points",
+                           "sim/test_points.csv", "--out", "angles.csv"});
   expectCleanFailure(r, 1, "bad.yaml", d / "angles.csv");
   EXPECT_CONTAINS(r.err, "axis/t_mm");
 }
@@ -485,7 +499,8 @@ TEST_F(BadInput, OutputFolderMissing) {
 }
 
 TEST_F(BadInput, DiffOfDifferentImageSizes) {
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "big", "--points-only", "--frames", "1", "--size", "1280x960"}));
+  ASSERT_RUN_OK(gonio(
+      d, {"simulate", "--out", "big", "--points-only", "--frames", "1", "--size", "1280x960"}));
   const auto r = gonio(d, {"diff", "sim/truth_axis.yaml", "big/truth_axis.yaml"});
   expectCleanFailure(r, 1, "big/truth_axis.yaml", "");
 }
@@ -512,8 +527,10 @@ TEST_F(BadInput, BadImageSizeIsAUsageError) {
 
 TEST(Contract, SimulateRefusesToMixWithAnEarlierRun) {
   TempDir d;
-  ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "4", "--frames", "2", "-q"}));
-  const auto again = gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "3", "--frames", "1", "-q"});
+  ASSERT_RUN_OK(
+      gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "4", "--frames", "2", "-q"}));
+  const auto again =
+      gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "3", "--frames", "1", "-q"});
   expectCleanFailure(again, 1, "sim", "");
   EXPECT_CONTAINS(again.err, "--overwrite");
   ASSERT_RUN_OK(gonio(d, {"simulate", "--out", "sim", "--calibration-frames", "3", "--frames", "1",
@@ -535,20 +552,21 @@ TEST(Contract, HelpDocumentsEveryOptionWithDefaults) {
   TempDir d;
   const auto top = gonio(d, {"--help"});
   ASSERT_RUN_OK(top);
-  for (const char* sub : {"calibrate", "measure", "diff", "simulate", "report"}) EXPECT_CONTAINS(top.out, sub);
+  for (const char* sub : {"calibrate", "measure", "diff", "simulate", "report"})
+    EXPECT_CONTAINS(top.out, sub);
   const auto axis = gonio(d, {"calibrate", "axis", "--help"});
   ASSERT_RUN_OK(axis);
-  for (const char* opt : {"--target", "--intrinsics", "--images", "--points", "--out", "--loss", "--loss-scale",
-                          "--refine-intrinsics", "--strict", "huber"})
+  for (const char* opt : {"--target", "--intrinsics", "--images", "--points", "--out", "--loss",
+                          "--loss-scale", "--refine-intrinsics", "--strict", "huber"})
     EXPECT_CONTAINS(axis.out, opt);
   const auto me = gonio(d, {"measure", "--help"});
   ASSERT_RUN_OK(me);
   EXPECT_CONTAINS(me.out, "--eligibility-ratio");
   const auto si = gonio(d, {"simulate", "--help"});
   ASSERT_RUN_OK(si);
-  for (const char* opt : {"--frames", "--calibration-frames", "--placement", "--range-deg", "--blur", "--noise",
-                          "--exposure-jitter", "--occluded-fraction", "--distortion", "--size", "--seed",
-                          "--points-only", "640x480", "dong"})
+  for (const char* opt : {"--frames", "--calibration-frames", "--placement", "--range-deg",
+                          "--blur", "--noise", "--exposure-jitter", "--occluded-fraction",
+                          "--distortion", "--size", "--seed", "--points-only", "640x480", "dong"})
     EXPECT_CONTAINS(si.out, opt);
 }
 

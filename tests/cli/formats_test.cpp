@@ -5,11 +5,11 @@
 #include <filesystem>
 
 #include "cli_util.h"
+#include "gonio/cli/report.h"
+#include "gonio/cli/scenes.h"
 #include "gonio/io/atomic_file.h"
 #include "gonio/io/calibration_file.h"
 #include "gonio/io/csv_files.h"
-#include "gonio/cli/report.h"
-#include "gonio/cli/scenes.h"
 #include "gonio/io/target_file.h"
 
 namespace gonio::cli {
@@ -25,13 +25,17 @@ using test::TempDir;
 std::string token(const char* text) {
   std::string t;
   for (const char* c = text; *c; ++c) {
-    if (std::isalnum(static_cast<unsigned char>(*c))) t += *c;
-    else if (!t.empty() && t.back() != '_') t += '_';
+    if (std::isalnum(static_cast<unsigned char>(*c)))
+      t += *c;
+    else if (!t.empty() && t.back() != '_')
+      t += '_';
   }
   return t;
 }
 
-bool contains(const std::string& s, const std::string& sub) { return s.find(sub) != std::string::npos; }
+bool contains(const std::string& s, const std::string& sub) {
+  return s.find(sub) != std::string::npos;
+}
 
 // ---------------------------------------------------------------- target
 
@@ -71,23 +75,29 @@ TEST_P(TargetFileErrors, NameFileAndKey) {
 
 INSTANTIATE_TEST_SUITE_P(
     All, TargetFileErrors,
-    ::testing::Values(BadTarget{"type: charuco\ncols: 6\nrows: 8\nsquare_mm: 30\n", "unknown target type 'charuco'"},
-                      BadTarget{"cols: 6\nrows: 8\nsquare_mm: 30\n", "'type'"},
-                      BadTarget{"type: checkerboard\nrows: 8\nsquare_mm: 30\n", "'cols'"},
-                      BadTarget{"type: checkerboard\ncols: 6\nsquare_mm: 30\n", "'rows'"},
-                      BadTarget{"type: checkerboard\ncols: 6\nrows: 8\n", "'square_mm'"},
-                      BadTarget{"type: checkerboard\ncols: six\nrows: 8\nsquare_mm: 30\n", "'cols' must be an integer"},
-                      BadTarget{"type: checkerboard\ncols: 6.5\nrows: 8\nsquare_mm: 30\n", "'cols' must be an integer"},
-                      BadTarget{"type: checkerboard\ncols: 6\nrows: 8\nsquare_mm: .nan\n", "'square_mm' must be a finite"},
-                      BadTarget{"type: checkerboard\ncols: 6\nrows: 8\nsquare_mm: -3\n", "square_mm must be a positive"},
-                      BadTarget{"type: checkerboard\ncols: 1\nrows: 8\nsquare_mm: 30\n", "at least 2 x 2"},
-                      BadTarget{"type: checkerboard\ncols: 6\nrows: 8\nsquare: 30\n", "unknown key 'square'"},
-                      BadTarget{"type: checkerboard\ncols: [6\n", "not valid YAML"},
-                      BadTarget{"- 1\n- 2\n", "expected a map"},
-                      BadTarget{"", "empty target file"}));
+    ::testing::Values(
+        BadTarget{"type: charuco\ncols: 6\nrows: 8\nsquare_mm: 30\n",
+                  "unknown target type 'charuco'"},
+        BadTarget{"cols: 6\nrows: 8\nsquare_mm: 30\n", "'type'"},
+        BadTarget{"type: checkerboard\nrows: 8\nsquare_mm: 30\n", "'cols'"},
+        BadTarget{"type: checkerboard\ncols: 6\nsquare_mm: 30\n", "'rows'"},
+        BadTarget{"type: checkerboard\ncols: 6\nrows: 8\n", "'square_mm'"},
+        BadTarget{"type: checkerboard\ncols: six\nrows: 8\nsquare_mm: 30\n",
+                  "'cols' must be an integer"},
+        BadTarget{"type: checkerboard\ncols: 6.5\nrows: 8\nsquare_mm: 30\n",
+                  "'cols' must be an integer"},
+        BadTarget{"type: checkerboard\ncols: 6\nrows: 8\nsquare_mm: .nan\n",
+                  "'square_mm' must be a finite"},
+        BadTarget{"type: checkerboard\ncols: 6\nrows: 8\nsquare_mm: -3\n",
+                  "square_mm must be a positive"},
+        BadTarget{"type: checkerboard\ncols: 1\nrows: 8\nsquare_mm: 30\n", "at least 2 x 2"},
+        BadTarget{"type: checkerboard\ncols: 6\nrows: 8\nsquare: 30\n", "unknown key 'square'"},
+        BadTarget{"type: checkerboard\ncols: [6\n", "not valid YAML"},
+        BadTarget{"- 1\n- 2\n", "expected a map"}, BadTarget{"", "empty target file"}));
 
 TEST(TargetFile, ShippedTargetsParse) {
-  for (const auto& e : std::filesystem::directory_iterator(std::string(GONIO_SOURCE_DIR) + "/config/targets")) {
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(GONIO_SOURCE_DIR) + "/config/targets")) {
     auto r = readTargetFile(e.path().string());
     EXPECT_TRUE(r.ok()) << r.error();
   }
@@ -271,25 +281,33 @@ INSTANTIATE_TEST_SUITE_P(
         BadNode{"image_width: 640", "", "missing node 'image_width'"},
         BadNode{"image_width: 640", "image_width: wide", "node 'image_width': expected an integer"},
         BadNode{"image_height: 480", "image_height: -480", "node 'image_height': must be positive"},
-        BadNode{"camera_matrix: !!opencv-matrix", "camera_matrx: !!opencv-matrix", "missing node 'camera_matrix'"},
-        BadNode{"   rows: 3\n   cols: 3", "   rows: 1\n   cols: 9", "node 'camera_matrix': expected 3x3, got 1x9"},
+        BadNode{"camera_matrix: !!opencv-matrix", "camera_matrx: !!opencv-matrix",
+                "missing node 'camera_matrix'"},
+        BadNode{"   rows: 3\n   cols: 3", "   rows: 1\n   cols: 9",
+                "node 'camera_matrix': expected 3x3, got 1x9"},
         BadNode{"data: [ 8.0112345678901", "data: [ .nan, 8.0112345678901", "node 'camera_matrix'"},
-        BadNode{"   rows: 1\n   cols: 5", "   rows: 1\n   cols: 4", "node 'distortion_coefficients'"},
-        BadNode{"distortion_coefficients: !!opencv-matrix", "distortion_coefficients: 3\nunused: !!opencv-matrix",
+        BadNode{"   rows: 1\n   cols: 5", "   rows: 1\n   cols: 4",
+                "node 'distortion_coefficients'"},
+        BadNode{"distortion_coefficients: !!opencv-matrix",
+                "distortion_coefficients: 3\nunused: !!opencv-matrix",
                 "node 'distortion_coefficients': expected an !!opencv-matrix"},
         BadNode{"loss: welsch", "loss: tukey", "node 'loss': unknown loss 'tukey'"},
         BadNode{"rms_px: ", "rms_px: abc\nx: ", "node 'rms_px': expected a number"},
         BadNode{"target:\n", "targt:\n", "missing node 'target'"},
-        BadNode{"type: checkerboard", "type: charuco", "node 'target/type': unknown target type 'charuco'"},
+        BadNode{"type: checkerboard", "type: charuco",
+                "node 'target/type': unknown target type 'charuco'"},
         BadNode{"cols: 6", "cols: 1", "node 'target'"},
         BadNode{"t_mm: ", "t_mm: x\n   y: ", "node 'axis/t_mm': expected a number"},
         BadNode{"rvec_world_from_target: [ ", "rvec_world_from_target: [ 1., ",
                 "node 'axis/rvec_world_from_target': expected 3 numbers, got 4"},
-        BadNode{"rvec_cam_from_world", "rvec_cam_from_wrld", "missing node 'axis/rvec_cam_from_world'"},
-        BadNode{"T_cam_from_world: [ 30.", "T_cam_from_world: [ .inf", "node 'axis/T_cam_from_world[0]': not a finite number"},
+        BadNode{"rvec_cam_from_world", "rvec_cam_from_wrld",
+                "missing node 'axis/rvec_cam_from_world'"},
+        BadNode{"T_cam_from_world: [ 30.", "T_cam_from_world: [ .inf",
+                "node 'axis/T_cam_from_world[0]': not a finite number"},
         BadNode{"direction_in_camera: [ ", "direction_in_camera: [ 0.5, 0.5, 0.5 ]\n   old: [ ",
                 "node 'axis/direction_in_camera': disagrees"},
-        BadNode{"frame_angles_deg: [ 0., ", "frame_angles_deg: [ ", "node 'frame_angles_deg': expected one angle per frame"},
+        BadNode{"frame_angles_deg: [ 0., ", "frame_angles_deg: [ ",
+                "node 'frame_angles_deg': expected one angle per frame"},
         BadNode{"%YAML:1.0", "%YAML:1.0\n: : [", "not a valid OpenCV YAML file"}));
 
 TEST(CalibrationFile, MissingFileIsNamed) {
@@ -302,8 +320,7 @@ TEST(CalibrationFile, MissingFileIsNamed) {
 
 TEST(PointsCsv, RoundTripsInOrderOfFirstAppearance) {
   TempDir dir;
-  spit(dir / "p.csv",
-       "frame,u,v,id\r\nb,1.5,2.5,3\r\n\r\na,10,20,\nb, 3.25 ,4,7\n");
+  spit(dir / "p.csv", "frame,u,v,id\r\nb,1.5,2.5,3\r\n\r\na,10,20,\nb, 3.25 ,4,7\n");
   auto r = readPointsCsv(dir / "p.csv");
   ASSERT_TRUE(r.ok()) << r.error();
   ASSERT_EQ(r->size(), 2u);
@@ -323,7 +340,9 @@ TEST(PointsCsv, RoundTripsInOrderOfFirstAppearance) {
 
 TEST(PointsCsv, AcceptsAByteOrderMark) {
   TempDir dir;
-  spit(dir / "p.csv", "\xEF\xBB\xBF" "frame,u,v,id\nf,1,2,\n");
+  spit(dir / "p.csv",
+       "\xEF\xBB\xBF"
+       "frame,u,v,id\nf,1,2,\n");
   auto r = readPointsCsv(dir / "p.csv");
   ASSERT_TRUE(r.ok()) << r.error();
 }
@@ -360,19 +379,20 @@ TEST_P(PointsCsvErrors, NameFileLineAndProblem) {
 
 INSTANTIATE_TEST_SUITE_P(
     All, PointsCsvErrors,
-    ::testing::Values(BadCsv{"", ": empty file"},
-                      BadCsv{"frame,u,v,id\n", ": no points"},
-                      BadCsv{"frame,x,v,id\nf,1,2,3\n", ":1: column 2 is 'x', expected 'u'"},
-                      BadCsv{"frame,u,v\nf,1,2\n", ":1: header lacks column 'id'"},
-                      BadCsv{"frame,u,v,id\nf,1,2,3\nf,one,2,4\n", ":3: u is not a finite number: 'one'"},
-                      BadCsv{"frame,u,v,id\nf,1,nan,3\n", ":2: v is not a finite number"},
-                      BadCsv{"frame,u,v,id\nf,1,2\n", ":2: expected 4 fields, got 3"},
-                      BadCsv{"frame,u,v,id\nf,1,2,3,4\n", ":2: expected 4 fields, got 5"},
-                      BadCsv{"frame,u,v,id\n,1,2,3\n", ":2: empty frame name"},
-                      BadCsv{"frame,u,v,id\nf,1,2,-1\n", ":2: id must be empty or a non-negative integer"},
-                      BadCsv{"frame,u,v,id\nf,1,2,2.5\n", ":2: id must be empty or a non-negative integer"},
-                      BadCsv{"frame,u,v,id\nf,1,2,48\n", ":2: id 48 is out of range for a 6x8 target"},
-                      BadCsv{"frame,u,v,id\nf,1,2,5\ng,1,2,5\nf,3,4,5\n", ":4: id 5 appears twice in frame 'f'"}));
+    ::testing::Values(
+        BadCsv{"", ": empty file"}, BadCsv{"frame,u,v,id\n", ": no points"},
+        BadCsv{"frame,x,v,id\nf,1,2,3\n", ":1: column 2 is 'x', expected 'u'"},
+        BadCsv{"frame,u,v\nf,1,2\n", ":1: header lacks column 'id'"},
+        BadCsv{"frame,u,v,id\nf,1,2,3\nf,one,2,4\n", ":3: u is not a finite number: 'one'"},
+        BadCsv{"frame,u,v,id\nf,1,nan,3\n", ":2: v is not a finite number"},
+        BadCsv{"frame,u,v,id\nf,1,2\n", ":2: expected 4 fields, got 3"},
+        BadCsv{"frame,u,v,id\nf,1,2,3,4\n", ":2: expected 4 fields, got 5"},
+        BadCsv{"frame,u,v,id\n,1,2,3\n", ":2: empty frame name"},
+        BadCsv{"frame,u,v,id\nf,1,2,-1\n", ":2: id must be empty or a non-negative integer"},
+        BadCsv{"frame,u,v,id\nf,1,2,2.5\n", ":2: id must be empty or a non-negative integer"},
+        BadCsv{"frame,u,v,id\nf,1,2,48\n", ":2: id 48 is out of range for a 6x8 target"},
+        BadCsv{"frame,u,v,id\nf,1,2,5\ng,1,2,5\nf,3,4,5\n",
+               ":4: id 5 appears twice in frame 'f'"}));
 
 // ------------------------------------------------------------- angles CSV
 
@@ -427,11 +447,16 @@ TEST_P(AnglesCsvErrors, NameFileLineAndProblem) {
 INSTANTIATE_TEST_SUITE_P(
     All, AnglesCsvErrors,
     ::testing::Values(BadCsv{"frame,angle,sigma_deg,status,points\n", ":1: column 2 is 'angle'"},
-                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,,,ok,3\n", ":2: status ok but no angle_deg"},
-                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,1,0.1,residual,3\n", ":2: angle_deg given but status"},
-                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,-180,0.1,ok,3\n", ":2: angle_deg -180 is outside"},
-                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,x,0.1,ok,3\n", ":2: angle_deg is not a number"},
-                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,1,0.1,ok,many\n", ":2: points is not"}));
+                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,,,ok,3\n",
+                             ":2: status ok but no angle_deg"},
+                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,1,0.1,residual,3\n",
+                             ":2: angle_deg given but status"},
+                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,-180,0.1,ok,3\n",
+                             ":2: angle_deg -180 is outside"},
+                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,x,0.1,ok,3\n",
+                             ":2: angle_deg is not a number"},
+                      BadCsv{"frame,angle_deg,sigma_deg,status,points\nf,1,0.1,ok,many\n",
+                             ":2: points is not"}));
 
 TEST(TruthCsv, ReadsOptionalOccludedColumn) {
   TempDir dir;
@@ -518,20 +543,23 @@ TEST(Scenes, ScaleWithImageAndBoard) {
   EXPECT_EQ(s->camera.fx, 1600);
   const Eigen::Vector2d uv = vision::project(s->camera, s->axis.camFromTarget(0) * big.point(0));
   auto n = makeScene("oblique", nominalTarget());
-  const Eigen::Vector2d uv0 = vision::project(n->camera, n->axis.camFromTarget(0) * nominalTarget().point(0));
+  const Eigen::Vector2d uv0 =
+      vision::project(n->camera, n->axis.camFromTarget(0) * nominalTarget().point(0));
   EXPECT_NEAR(uv.x(), 2 * uv0.x(), 1e-6);
   EXPECT_NEAR(uv.y(), 2 * uv0.y(), 1e-6);
 }
 
 TEST(Scenes, UnknownNamesAreErrors) {
   EXPECT_CONTAINS(makeScene("sideways", nominalTarget()).error(), "unknown placement 'sideways'");
-  EXPECT_CONTAINS(makeScene("dong", nominalTarget(), "fisheye").error(), "unknown distortion 'fisheye'");
+  EXPECT_CONTAINS(makeScene("dong", nominalTarget(), "fisheye").error(),
+                  "unknown distortion 'fisheye'");
 }
 
 // ----------------------------------------------------------------- report
 
 TEST(Report, WrapsErrorsAndCountsOkButWrong) {
-  std::vector<TruthRow> truth = {{"a", 179.9, false}, {"b", 10, false}, {"c", 20, true}, {"d", 30, true}};
+  std::vector<TruthRow> truth = {
+      {"a", 179.9, false}, {"b", 10, false}, {"c", 20, true}, {"d", 30, true}};
   std::vector<AngleRow> angles(3);
   angles[0].frame = "a";
   angles[0].angle_deg = -179.9;  // 0.2 deg off across the wrap

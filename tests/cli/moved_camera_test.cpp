@@ -19,12 +19,11 @@ using test::TempDir;
 
 TEST(MovedCamera, EveryFrameIsCalibrationMismatchWithOneWarning) {
   TempDir d;
-  ASSERT_RUN_OK(test::runGonio(d, {"simulate", "--out", "sim", "--placement", "oblique",
-                                   "--frames", "8", "--calibration-frames", "3", "--seed", "3",
-                                   "--quiet"}));
+  ASSERT_RUN_OK(test::runGonio(d, {"simulate", "--out", "sim", "--placement", "oblique", "--frames",
+                                   "8", "--calibration-frames", "3", "--seed", "3", "--quiet"}));
   // cx is element 2 of the camera matrix.
-  const std::string moved_text =
-      test::withMatrixElementShifted(test::slurp(d / "sim/truth_axis.yaml"), "camera_matrix", 2, 2.0);
+  const std::string moved_text = test::withMatrixElementShifted(
+      test::slurp(d / "sim/truth_axis.yaml"), "camera_matrix", 2, 2.0);
   ASSERT_FALSE(moved_text.empty());
   test::spit(d / "moved.yaml", moved_text);
   const auto moved = test::runGonio(d, {"measure", "--calibration", "moved.yaml", "--images",

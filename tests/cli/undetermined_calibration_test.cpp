@@ -9,8 +9,8 @@
 #include <limits>
 
 #include "cli_util.h"
-#include "gonio/io/calibration_file.h"
 #include "gonio/cli/scenes.h"
+#include "gonio/io/calibration_file.h"
 #include "gonio/vision/angle_estimator.h"
 
 namespace gonio::cli {
@@ -79,8 +79,8 @@ TEST(UndeterminedCalibration, EveryAngleIsUncertainNeverOk) {
 
 TEST(UndeterminedCalibration, NanAndInfiniteCovariancesAreRefused) {
   TempDir dir;
-  for (const auto& [i, j, v] : {std::tuple{2, 3, kInf}, std::tuple{4, 4, std::nan("")},
-                                std::tuple{5, 5, -kInf}}) {
+  for (const auto& [i, j, v] :
+       {std::tuple{2, 3, kInf}, std::tuple{4, 4, std::nan("")}, std::tuple{5, 5, -kInf}}) {
     CalibrationFile f = sceneFile();
     f.covariance(i, j) = v;
     ASSERT_TRUE(writeCalibrationFile(dir / "bad.yaml", f).ok());

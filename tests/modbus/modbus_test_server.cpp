@@ -55,26 +55,40 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return usage(("missing value after " + a).c_str());
     const std::string v = argv[++i];
-    if (a == "--transport") cfg.transport = v;
-    else if (a == "--port") cfg.tcp_port = std::stoi(v);
-    else if (a == "--device") cfg.rtu_device = v;
-    else if (a == "--baud") cfg.rtu_baud = std::stoi(v);
-    else if (a == "--parity") cfg.rtu_parity = v.empty() ? '?' : v[0];
-    else if (a == "--unit-id") cfg.unit_id = std::stoi(v);
-    else if (a == "--axes") cfg.num_axes = std::stoi(v);
-    else if (a == "--word-order") cfg.word_order = v;
-    else if (a == "--stale-ms") cfg.stale_timeout_ms = std::stoi(v);
-    else if (a == "--max-clients") cfg.max_clients = std::stoi(v);
-    else if (a == "--changing") changing_hz = std::stod(v);
-    else return usage(("unknown option " + a).c_str());
+    if (a == "--transport")
+      cfg.transport = v;
+    else if (a == "--port")
+      cfg.tcp_port = std::stoi(v);
+    else if (a == "--device")
+      cfg.rtu_device = v;
+    else if (a == "--baud")
+      cfg.rtu_baud = std::stoi(v);
+    else if (a == "--parity")
+      cfg.rtu_parity = v.empty() ? '?' : v[0];
+    else if (a == "--unit-id")
+      cfg.unit_id = std::stoi(v);
+    else if (a == "--axes")
+      cfg.num_axes = std::stoi(v);
+    else if (a == "--word-order")
+      cfg.word_order = v;
+    else if (a == "--stale-ms")
+      cfg.stale_timeout_ms = std::stoi(v);
+    else if (a == "--max-clients")
+      cfg.max_clients = std::stoi(v);
+    else if (a == "--changing")
+      changing_hz = std::stod(v);
+    else
+      return usage(("unknown option " + a).c_str());
   }
   gm::ModbusServer server(cfg);
   if (!server.start()) {
     std::fprintf(stderr, "modbus_test_server: %s\n", server.error().c_str());
     return 1;
   }
-  if (cfg.transport == "tcp") std::printf("listening %d\n", server.boundPort());
-  else std::printf("listening %s\n", cfg.rtu_device.c_str());
+  if (cfg.transport == "tcp")
+    std::printf("listening %d\n", server.boundPort());
+  else
+    std::printf("listening %s\n", cfg.rtu_device.c_str());
   std::fflush(stdout);
 
   std::atomic<bool> done{false};
@@ -136,8 +150,11 @@ int main(int argc, char** argv) {
         m.t_capture_mono_ns = nowNs(CLOCK_MONOTONIC);
         m.t_capture_wall_ns = nowNs(CLOCK_REALTIME);
         m.t_result_mono_ns = m.t_capture_mono_ns;
-        if (!line) std::printf("error: update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID RATE_VALID\n");
-        else server.update(m), std::printf("ok\n");
+        if (!line)
+          std::printf(
+              "error: update AXIS SEQ COUNTER ANGLE RATE SIGMA POINTS STATUS VALID RATE_VALID\n");
+        else
+          server.update(m), std::printf("ok\n");
       } else if (verb == "settings") {
         int axis = 0, enabled = 1;
         gm::AxisSettings s;
@@ -147,14 +164,16 @@ int main(int argc, char** argv) {
         std::printf("ok\n");
       } else if (verb == "stats") {
         const auto s = server.stats();
-        std::printf("stats accepted=%llu refused=%llu dropped=%llu requests=%llu exceptions=%llu commands=%llu rtu_errors=%llu\n",
-                    static_cast<unsigned long long>(s.connections_accepted),
-                    static_cast<unsigned long long>(s.connections_refused),
-                    static_cast<unsigned long long>(s.clients_dropped),
-                    static_cast<unsigned long long>(s.requests),
-                    static_cast<unsigned long long>(s.exceptions),
-                    static_cast<unsigned long long>(s.commands),
-                    static_cast<unsigned long long>(s.rtu_frame_errors));
+        std::printf(
+            "stats accepted=%llu refused=%llu dropped=%llu requests=%llu exceptions=%llu "
+            "commands=%llu rtu_errors=%llu\n",
+            static_cast<unsigned long long>(s.connections_accepted),
+            static_cast<unsigned long long>(s.connections_refused),
+            static_cast<unsigned long long>(s.clients_dropped),
+            static_cast<unsigned long long>(s.requests),
+            static_cast<unsigned long long>(s.exceptions),
+            static_cast<unsigned long long>(s.commands),
+            static_cast<unsigned long long>(s.rtu_frame_errors));
       } else if (verb == "quit") {
         quit = true;
         break;

@@ -1,3 +1,5 @@
+#include "gonio/bus/modbus/register_map.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -5,7 +7,6 @@
 #include <vector>
 
 #include "gonio/bus/modbus/modbus_server.h"
-#include "gonio/bus/modbus/register_map.h"
 #include "gonio/bus/modbus/request.h"
 
 namespace gm = gonio::bus::modbus;
@@ -68,7 +69,8 @@ TEST(ModbusBlock, FreshMeasurementEncodesEveryField) {
   std::uint16_t b[reg::kStride];
   gm::encodeAxisBlock(a, 3, 1000000000 + 7500000, 200, WordOrder::kHighFirst, b);
   EXPECT_FLOAT_EQ(gm::getF32(b + reg::kAngleF32, WordOrder::kHighFirst), -12.3456f);
-  EXPECT_EQ(static_cast<std::int32_t>(gm::getU32(b + reg::kAngleMilliI32, WordOrder::kHighFirst)), -12346);
+  EXPECT_EQ(static_cast<std::int32_t>(gm::getU32(b + reg::kAngleMilliI32, WordOrder::kHighFirst)),
+            -12346);
   EXPECT_FLOAT_EQ(gm::getF32(b + reg::kRateF32, WordOrder::kHighFirst), 1.5f);
   EXPECT_FLOAT_EQ(gm::getF32(b + reg::kSigmaF32, WordOrder::kHighFirst), 0.002f);
   EXPECT_EQ(b[reg::kStatus], gonio::bus::kStatusOk);
@@ -119,9 +121,9 @@ TEST(ModbusBlock, UnknownRateIsNanWithItsFlagCleared) {
 // the bit itself reaches the status register.
 TEST(ModbusBlock, FaultBitsClearOkCalibrationMismatchIncluded) {
   using namespace gonio::bus;
-  for (std::uint16_t fault : {kStatusNoTarget, kStatusIneligible, kStatusCalibrationMissing,
-                              kStatusCameraFault, kStatusUncertain, kStatusDisabled,
-                              kStatusCalibrationMismatch}) {
+  for (std::uint16_t fault :
+       {kStatusNoTarget, kStatusIneligible, kStatusCalibrationMissing, kStatusCameraFault,
+        kStatusUncertain, kStatusDisabled, kStatusCalibrationMismatch}) {
     auto a = freshSnapshot(1000);
     a.m.status = kStatusOk | fault;
     std::uint16_t b[reg::kStride];
@@ -175,7 +177,9 @@ TEST(ModbusWrite, SettingsRegistersBecomeCommands) {
   std::vector<gm::ModbusCommand> cmds;
   std::uint16_t v[5] = {1, 0xFFFF, 0, 0, 0};
   gm::putF32(v + 2, 4.25f, WordOrder::kHighFirst);
-  ASSERT_EQ(gm::decodeHoldingWrite(reg::kStride + reg::kTareCommand, v, 5, 2, WordOrder::kHighFirst, &cmds), 0);
+  ASSERT_EQ(gm::decodeHoldingWrite(reg::kStride + reg::kTareCommand, v, 5, 2, WordOrder::kHighFirst,
+                                   &cmds),
+            0);
   ASSERT_EQ(cmds.size(), 4u);
   EXPECT_EQ(cmds[0].kind, gm::CommandKind::kTare);
   EXPECT_EQ(cmds[0].axis, 1);
@@ -191,12 +195,18 @@ TEST(ModbusWrite, ReadOnlyOrHalfFloatOrBadValueIsRefusedWhole) {
   std::vector<gm::ModbusCommand> cmds;
   std::uint16_t one = 1, five = 5;
   EXPECT_EQ(gm::decodeHoldingWrite(reg::kAngleF32, &one, 1, 1, WordOrder::kHighFirst, &cmds), 2);
-  EXPECT_EQ(gm::decodeHoldingWrite(reg::kTareOffsetF32, &one, 1, 1, WordOrder::kHighFirst, &cmds), 2);
-  EXPECT_EQ(gm::decodeHoldingWrite(reg::kTareOffsetF32 + 1, &one, 1, 1, WordOrder::kHighFirst, &cmds), 2);
+  EXPECT_EQ(gm::decodeHoldingWrite(reg::kTareOffsetF32, &one, 1, 1, WordOrder::kHighFirst, &cmds),
+            2);
+  EXPECT_EQ(
+      gm::decodeHoldingWrite(reg::kTareOffsetF32 + 1, &one, 1, 1, WordOrder::kHighFirst, &cmds), 2);
   EXPECT_EQ(gm::decodeHoldingWrite(reg::kDirection, &five, 1, 1, WordOrder::kHighFirst, &cmds), 3);
-  EXPECT_EQ(gm::decodeHoldingWrite(reg::kStride + reg::kTareCommand, &one, 1, 1, WordOrder::kHighFirst, &cmds), 2);
+  EXPECT_EQ(gm::decodeHoldingWrite(reg::kStride + reg::kTareCommand, &one, 1, 1,
+                                   WordOrder::kHighFirst, &cmds),
+            2);
   std::uint16_t tare_then_bad[2] = {1, 7};  // tare ok, direction bad: nothing applies
-  EXPECT_EQ(gm::decodeHoldingWrite(reg::kTareCommand, tare_then_bad, 2, 1, WordOrder::kHighFirst, &cmds), 3);
+  EXPECT_EQ(
+      gm::decodeHoldingWrite(reg::kTareCommand, tare_then_bad, 2, 1, WordOrder::kHighFirst, &cmds),
+      3);
   EXPECT_TRUE(cmds.empty());
 }
 

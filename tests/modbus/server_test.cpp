@@ -116,10 +116,12 @@ TEST(ModbusServer, InputAndHoldingRegistersReadBackWhatUpdateWasGiven) {
     const int n = holding ? modbus_read_registers(c.ctx, reg::kStride, reg::kUsed, r)
                           : modbus_read_input_registers(c.ctx, reg::kStride, reg::kUsed, r);
     ASSERT_EQ(n, reg::kUsed) << modbus_strerror(errno);
-    EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kHighFirst), static_cast<float>(m.angle_deg));
+    EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kHighFirst),
+              static_cast<float>(m.angle_deg));
     EXPECT_EQ(static_cast<std::int32_t>(gm::getU32(r + reg::kAngleMilliI32, WordOrder::kHighFirst)),
               std::lround(m.angle_deg * 1000));
-    EXPECT_EQ(gm::getF32(r + reg::kRateF32, WordOrder::kHighFirst), static_cast<float>(m.rate_deg_s));
+    EXPECT_EQ(gm::getF32(r + reg::kRateF32, WordOrder::kHighFirst),
+              static_cast<float>(m.rate_deg_s));
     EXPECT_EQ(gm::getU32(r + reg::kCounterU32, WordOrder::kHighFirst), 77u);
     EXPECT_EQ(gm::getU64(r + reg::kSequenceU64, WordOrder::kHighFirst), 1077u);
     EXPECT_EQ(r[reg::kStatus], gonio::bus::kStatusOk);
@@ -142,7 +144,8 @@ TEST(ModbusServer, CdabConfigSwapsTheWordsOfFloatsAndIntegers) {
   EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kLowFirst), -33.25f);
   EXPECT_EQ(r[reg::kAngleF32], 0x0000);  // -33.25f = 0xC2050000: low word first
   EXPECT_EQ(r[reg::kAngleF32 + 1], 0xC205);
-  EXPECT_EQ(static_cast<std::int32_t>(gm::getU32(r + reg::kAngleMilliI32, WordOrder::kLowFirst)), -33250);
+  EXPECT_EQ(static_cast<std::int32_t>(gm::getU32(r + reg::kAngleMilliI32, WordOrder::kLowFirst)),
+            -33250);
 }
 
 TEST(ModbusServer, WritesBecomeCommandsAndShowInTheSettingsRegisters) {
@@ -183,8 +186,9 @@ TEST(ModbusServer, WriteAndReadInOneRequestReadsTheNewSettings) {
   ModbusClient c(server.boundPort());
   const std::uint16_t minus_one = 0xFFFF;
   std::uint16_t r[reg::kUsed];
-  ASSERT_EQ(modbus_write_and_read_registers(c.ctx, reg::kDirection, 1, &minus_one, 0, reg::kUsed, r),
-            reg::kUsed)
+  ASSERT_EQ(
+      modbus_write_and_read_registers(c.ctx, reg::kDirection, 1, &minus_one, 0, reg::kUsed, r),
+      reg::kUsed)
       << modbus_strerror(errno);
   EXPECT_EQ(r[reg::kDirection], 0xFFFF);
   EXPECT_EQ(r[reg::kCommandsAccepted], 1);
@@ -210,7 +214,7 @@ TEST(ModbusServer, BadRequestsGetExceptionsAndTheConnectionStays) {
   EXPECT_EQ(errno, EMBXILFUN);
   const auto t0 = Clock::now();
   EXPECT_EQ(modbus_read_registers(c.ctx, 0, 126, nullptr), -1);  // too many: rejected client-side
-  std::uint8_t raw[] = {0x2B, 0x0E, 0x01, 0x00};  // read device id: not served
+  std::uint8_t raw[] = {0x2B, 0x0E, 0x01, 0x00};                 // read device id: not served
   std::uint8_t rsp[MODBUS_TCP_MAX_ADU_LENGTH];
   std::uint8_t req[] = {0x00, 0x01, 0x00, 0x00, 0x00, 0x05, 0x01, raw[0], raw[1], raw[2], raw[3]};
   ASSERT_EQ(modbus_send_raw_request(c.ctx, req + 6, 5), 11);
@@ -242,7 +246,8 @@ TEST(ModbusServer, RandomPdusAreAllAnsweredAndTheServerGoesOn) {
     f[5] = static_cast<std::uint8_t>(pdu_len + 1);
     f[6] = 1;
     f[7] = static_cast<std::uint8_t>(kFunctions[rng() % std::size(kFunctions)]);
-    for (int k = 1; k < pdu_len; ++k) f[7 + k] = static_cast<std::uint8_t>(rng() % 4 == 0 ? rng() : rng() % 80);
+    for (int k = 1; k < pdu_len; ++k)
+      f[7 + k] = static_cast<std::uint8_t>(rng() % 4 == 0 ? rng() : rng() % 80);
     ASSERT_EQ(::send(fd, f, 7 + pdu_len, MSG_NOSIGNAL), 7 + pdu_len);
     std::uint8_t h[7];
     ASSERT_EQ(::recv(fd, h, 7, MSG_WAITALL), 7) << "no answer to request " << i;
@@ -373,7 +378,8 @@ TEST(ModbusServer, PortInUseIsAnErrorNamingTheAddress) {
   cfg.tcp_port = a.boundPort();
   gm::ModbusServer b(cfg);
   EXPECT_FALSE(b.start());
-  EXPECT_NE(b.error().find("127.0.0.1:" + std::to_string(a.boundPort())), std::string::npos) << b.error();
+  EXPECT_NE(b.error().find("127.0.0.1:" + std::to_string(a.boundPort())), std::string::npos)
+      << b.error();
 }
 
 // The abuse test: garbage senders, half requests, clients that never read
@@ -434,7 +440,8 @@ TEST(ModbusServer, MisbehavingClientsNeitherStallOthersNorBlockUpdate) {
     }
   });
   abusers.emplace_back([&] {  // asks and never reads
-    const std::uint8_t rq[] = {0x00, 0x01, 0x00, 0x00, 0x00, 0x06, 0x01, 0x04, 0x00, 0x00, 0x00, 0x7D};
+    const std::uint8_t rq[] = {0x00, 0x01, 0x00, 0x00, 0x00, 0x06,
+                               0x01, 0x04, 0x00, 0x00, 0x00, 0x7D};
     while (!done.load()) {
       const int fd = rawConnect(port);
       if (fd < 0) continue;
@@ -475,8 +482,10 @@ TEST(ModbusServer, MisbehavingClientsNeitherStallOthersNorBlockUpdate) {
     // One consistent measurement, never parts of two (the seqlock).
     const auto expect = sample(0, counter);
     EXPECT_EQ(gm::getU64(r + reg::kSequenceU64, WordOrder::kHighFirst), expect.sequence);
-    EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kHighFirst), static_cast<float>(expect.angle_deg));
-    EXPECT_EQ(gm::getF32(r + reg::kRateF32, WordOrder::kHighFirst), static_cast<float>(expect.rate_deg_s));
+    EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kHighFirst),
+              static_cast<float>(expect.angle_deg));
+    EXPECT_EQ(gm::getF32(r + reg::kRateF32, WordOrder::kHighFirst),
+              static_cast<float>(expect.rate_deg_s));
     last_counter = counter;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }

@@ -121,9 +121,8 @@ TEST(AngleEstimator, OcclusionAndSpuriousPoints) {
     std::vector<double> sorted = proj;
     std::sort(sorted.begin(), sorted.end());
     const double cut = sorted[static_cast<size_t>(0.4 * sorted.size())];
-    auto uv = observe(s.truth, deg * kDeg, 0.3, rng, [&](int id, const Eigen::Vector2d&) {
-      return proj[id] >= cut;
-    });
+    auto uv = observe(s.truth, deg * kDeg, 0.3, rng,
+                      [&](int id, const Eigen::Vector2d&) { return proj[id] >= cut; });
     for (int k = 0; k < 12; ++k) uv.emplace_back(U(rng) * 640, U(rng) * 480);
     const AngleResult r = est.estimate(uv);
     if (!r.ok()) continue;
@@ -177,7 +176,8 @@ TEST(AngleEstimator, SymmetricBoardOnTheAxisIsAmbiguous) {
   // image at theta and theta + 180 is the same point set.
   Scene s = gonio::test::inPlaneScene();
   s.truth.target = {Target::Type::kCheckerboard, 8, 6, 20.0};
-  s.truth.axis.rvec_world_from_target = rvecFromRotation(Eigen::Matrix3d(Eigen::Vector3d(1, -1, -1).asDiagonal()));
+  s.truth.axis.rvec_world_from_target =
+      rvecFromRotation(Eigen::Matrix3d(Eigen::Vector3d(1, -1, -1).asDiagonal()));
   // target centre (70, 50) at the axis: origin at (-70, 50) in world => rotate the
   // world so the origin lies on +X_w: t = |(-70, 50)|, then R_wt gets Rz(-atan2).
   const double ang = std::atan2(50.0, -70.0);

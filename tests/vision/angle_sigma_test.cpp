@@ -43,8 +43,8 @@ AxisCalibration calibrate(const AxisCalibration& truth, double sigma, std::mt199
 TEST(CornerNoise, TheLargerOfTheFrameAndTheCalibrationLevel) {
   // 10 points, sum of squares 19 px^2 over 2 * 10 - 1 = 19 dof: 1 px^2.
   EXPECT_DOUBLE_EQ(cornerNoiseVariance(19.0, 10, 0.0), 1.0);
-  EXPECT_DOUBLE_EQ(cornerNoiseVariance(19.0, 10, 1.0), 1.0);    // calibration 0.5 px^2
-  EXPECT_DOUBLE_EQ(cornerNoiseVariance(1.9, 10, 1.0), 0.5);     // frame 0.1 px^2
+  EXPECT_DOUBLE_EQ(cornerNoiseVariance(19.0, 10, 1.0), 1.0);  // calibration 0.5 px^2
+  EXPECT_DOUBLE_EQ(cornerNoiseVariance(1.9, 10, 1.0), 0.5);   // frame 0.1 px^2
   EXPECT_DOUBLE_EQ(measurementSigma(4.0, 16.0), 0.5);
   EXPECT_TRUE(std::isinf(measurementSigma(1.0, 0.0)));
 }

@@ -38,8 +38,8 @@ double modelDistancePx(const AxisCalibration& a, const AxisCalibration& b, doubl
 }  // namespace
 
 TEST(AxisCalibration, SyntheticScenesAreInView) {
-  for (const Scene& s : {gonio::test::dongScene(), gonio::test::inPlaneScene(),
-                         gonio::test::obliqueScene()}) {
+  for (const Scene& s :
+       {gonio::test::dongScene(), gonio::test::inPlaneScene(), gonio::test::obliqueScene()}) {
     std::vector<Eigen::Vector2d> uv;
     EXPECT_TRUE(gonio::test::projectAll(s.truth, 0.0, &uv));
     EXPECT_TRUE(gonio::test::projectAll(s.truth, 30 * kDeg, &uv));
@@ -310,7 +310,8 @@ TEST(AxisDirectionRule, ReverseDirectionNegatesEveryAngleAndKeepsTheGeometry) {
   // variance of T_cam_from_world do not change under the flip).
   for (int i : {15, 16, 17, 18})
     EXPECT_NEAR(b.calibration.covariance(i, i), a.calibration.covariance(i, i),
-                1e-6 * a.calibration.covariance(i, i) + 1e-15) << i;
+                1e-6 * a.calibration.covariance(i, i) + 1e-15)
+        << i;
 }
 
 TEST(AxisDirectionRule, CalibrationWarnsWhenTheAxisIsNearTheDiagonal) {

@@ -12,8 +12,12 @@ using namespace gonio::vision;
 namespace {
 CameraIntrinsics distortedCamera() {
   CameraIntrinsics c;
-  c.width = 640; c.height = 480;
-  c.fx = 810; c.fy = 805; c.cx = 321.5; c.cy = 242.5;
+  c.width = 640;
+  c.height = 480;
+  c.fx = 810;
+  c.fy = 805;
+  c.cx = 321.5;
+  c.cy = 242.5;
   c.dist = {-0.28, 0.11, 0.0012, -0.0008, -0.02};
   return c;
 }

@@ -101,7 +101,8 @@ TEST(DetectCorners, RecoversVisibleCornersWithDistortionBlurAndNoise) {
         renderTarget(camera(), board(), pose(28, 15 + 7 * i, 1.1 * i), blurNoise(1.0, 2.0, i + 1));
     CornerDetectorOptions o;
     o.min_spacing_px = 10;
-    count(f, detectCorners(f.image, o), 0.15, [](auto&) { return true; }, &r);
+    count(
+        f, detectCorners(f.image, o), 0.15, [](auto&) { return true; }, &r);
   }
   EXPECT_GE(r.fraction(), 0.95);
   EXPECT_LT(r.rms(), 0.05);
@@ -112,7 +113,8 @@ TEST(DetectCorners, FindsCornersOfSmallSquaresWithDefaultOptions) {
   for (int i = 0; i < 3; ++i) {
     const RenderedFrame f =
         renderTarget(camera(), board(), pose(10, 20, 2.0 * i), blurNoise(0.8, 2.0, 10 + i));
-    count(f, detectCorners(f.image), 0.15, [](auto&) { return true; }, &r);
+    count(
+        f, detectCorners(f.image), 0.15, [](auto&) { return true; }, &r);
   }
   EXPECT_GE(r.fraction(), 0.95);
   EXPECT_LT(r.rms(), 0.06);
@@ -123,7 +125,8 @@ TEST(DetectCorners, FindsCornersOnStronglyForeshortenedBoard) {
   for (int i = 0; i < 3; ++i) {
     const RenderedFrame f =
         renderTarget(camera(), board(), pose(30, 65, 0.5 + i), blurNoise(1.0, 2.0, 20 + i));
-    count(f, detectCorners(f.image), 0.15, [](auto&) { return true; }, &r);
+    count(
+        f, detectCorners(f.image), 0.15, [](auto&) { return true; }, &r);
   }
   EXPECT_GE(r.fraction(), 0.95);
 }
@@ -209,9 +212,9 @@ TEST(DetectCorners, NoBiasAlongOrAcrossTheForeshorteningOfASideView) {
     if (std::abs(tilt) <= 70)  // SB (which labels the board) rarely finds it beyond ~70 deg
       if (const auto b = detectBoardLabeled(f.image, t)) addAxisBias(f, T, b->uv, &labeled);
   }
-  for (const auto& [name, b] : {std::pair{"detectCorners", &detected},
-                                std::pair{"refineCorners", &refined},
-                                std::pair{"detectBoardLabeled", &labeled}}) {
+  for (const auto& [name, b] :
+       {std::pair{"detectCorners", &detected}, std::pair{"refineCorners", &refined},
+        std::pair{"detectBoardLabeled", &labeled}}) {
     ASSERT_GE(b->n, 0.95 * b->visible) << name;
     ASSERT_GT(b->n, 40) << name;
     EXPECT_LT(std::abs(b->meanAlong()), 0.003) << name;
@@ -240,11 +243,12 @@ TEST(DetectCorners, FindsCornersOnFortyPercentOccludedBoard) {
   CornerDetectorOptions d;
   d.min_spacing_px = 10;
   const std::vector<Corner> corners = detectCorners(f.image, d);
-  count(f, corners, 0.15,
-        [&](const Eigen::Vector2d& p) {
-          return cv::pointPolygonTest(poly, cv::Point2f(p.x(), p.y()), true) < -3.0;
-        },
-        &r);
+  count(
+      f, corners, 0.15,
+      [&](const Eigen::Vector2d& p) {
+        return cv::pointPolygonTest(poly, cv::Point2f(p.x(), p.y()), true) < -3.0;
+      },
+      &r);
   EXPECT_GT(r.visible, 20);
   EXPECT_GE(r.fraction(), 0.95);
   EXPECT_LE(spurious(f, corners), 3);  // the occluder's own vertices can look like corners
@@ -261,11 +265,12 @@ TEST(DetectCorners, FindsCornersOnBoardPartlyOutsideTheImage) {
   Recall r;
   CornerDetectorOptions d;
   d.min_spacing_px = 10;
-  count(f, detectCorners(f.image, d), 0.15,
-        [](const Eigen::Vector2d& p) {
-          return p.x() >= 6 && p.y() >= 6 && p.x() <= 633 && p.y() <= 473;
-        },
-        &r);
+  count(
+      f, detectCorners(f.image, d), 0.15,
+      [](const Eigen::Vector2d& p) {
+        return p.x() >= 6 && p.y() >= 6 && p.x() <= 633 && p.y() <= 473;
+      },
+      &r);
   EXPECT_GE(r.fraction(), 0.95);
 }
 
@@ -282,10 +287,11 @@ TEST(DetectCorners, FewSpuriousPointsOnTexturedBackground) {
 
 TEST(DetectCorners, NothingOnEdgesLJunctionsAndBlobs) {
   cv::Mat img(240, 320, CV_8U, cv::Scalar(200));
-  cv::rectangle(img, cv::Rect(40, 40, 80, 60), cv::Scalar(40), cv::FILLED);    // edges, L corners
-  cv::rectangle(img, cv::Rect(160, 40, 60, 60), cv::Scalar(40), cv::FILLED);   // T junction ...
-  cv::rectangle(img, cv::Rect(190, 100, 60, 40), cv::Scalar(120), cv::FILLED); // ... with a grey one
-  cv::circle(img, cv::Point(100, 180), 12, cv::Scalar(30), cv::FILLED);        // blob
+  cv::rectangle(img, cv::Rect(40, 40, 80, 60), cv::Scalar(40), cv::FILLED);   // edges, L corners
+  cv::rectangle(img, cv::Rect(160, 40, 60, 60), cv::Scalar(40), cv::FILLED);  // T junction ...
+  cv::rectangle(img, cv::Rect(190, 100, 60, 40), cv::Scalar(120),
+                cv::FILLED);                                             // ... with a grey one
+  cv::circle(img, cv::Point(100, 180), 12, cv::Scalar(30), cv::FILLED);  // blob
   cv::line(img, cv::Point(150, 150), cv::Point(300, 220), cv::Scalar(20), 2);  // line
   cv::GaussianBlur(img, img, cv::Size(5, 5), 1.0);
   EXPECT_TRUE(detectCorners(img).empty());

@@ -118,8 +118,8 @@ TEST(FrameMeasurer, UnexplainedCornersInsideTheBoardAreInconsistent) {
   projectAll(s.truth, 40 * kDeg, &uv);
   for (int r = 0; r + 1 < t.rows; ++r)
     for (int c = 0; c + 1 < t.cols; ++c)
-      uv.push_back(project(s.truth.camera,
-                           T * Eigen::Vector3d((c + 0.5) * t.square_mm, (r + 0.5) * t.square_mm, 0)));
+      uv.push_back(project(s.truth.camera, T * Eigen::Vector3d((c + 0.5) * t.square_mm,
+                                                               (r + 0.5) * t.square_mm, 0)));
   EXPECT_EQ(fm.measurePoints(uv).status, AngleStatus::kInconsistent);
 }
 
@@ -193,7 +193,8 @@ TEST(FrameMeasurer, CameraMovedTooFarForAnyAngleIsStillCalibrationMismatch) {
   FrameMeasurer fm(s.truth, detectionOnly());
   for (int k = 0; k < 4; ++k) {
     const AngleResult r = fm.measure(render(s.truth, -10 + 7 * k, k + 1, &moved)).result;
-    EXPECT_EQ(r.status, AngleStatus::kCalibrationMismatch) << k << ": " << angleStatusName(r.status);
+    EXPECT_EQ(r.status, AngleStatus::kCalibrationMismatch)
+        << k << ": " << angleStatusName(r.status);
     EXPECT_GE(r.points, 24);
   }
 }

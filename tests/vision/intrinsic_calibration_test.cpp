@@ -1,7 +1,5 @@
 #include "gonio/vision/intrinsic_calibration.h"
 
-#include "gonio/vision/calibration_distance.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +8,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <set>
+
+#include "gonio/vision/calibration_distance.h"
 
 using namespace gonio::vision;
 
@@ -255,8 +255,8 @@ TEST(IntrinsicCalibration, RedescendingLossesRejectGrossOutliers) {
   // away, well outside the 4-sigma band the robust fits must meet.
   double ls_worst = 0;
   for (int i = 0; i < 9; ++i)
-    ls_worst = std::max(ls_worst,
-                        std::abs(ls.camera.params()[i] - truth.params()[i]) / ref.stddev[i]);
+    ls_worst =
+        std::max(ls_worst, std::abs(ls.camera.params()[i] - truth.params()[i]) / ref.stddev[i]);
   EXPECT_GT(ls_worst, 6) << "outliers should spoil least squares";
 
   for (auto type : {RobustLossType::kCauchy, RobustLossType::kWelsch}) {
@@ -277,8 +277,8 @@ TEST(IntrinsicCalibration, RedescendingLossesRejectGrossOutliers) {
       EXPECT_GT(d.residual_px, 0.8);  // weight 0.5 at 0.83 c (Welsch), c (Cauchy)
     }
     for (const auto& o : s.outliers)
-      EXPECT_TRUE(flagged.count(o)) << robustLossName(type) << " missed outlier view " << o.first
-                                    << " id " << o.second;
+      EXPECT_TRUE(flagged.count(o))
+          << robustLossName(type) << " missed outlier view " << o.first << " id " << o.second;
     // Inliers (sigma 0.3 px) exceed the weight-0.5 radius (0.83 c for Welsch,
     // c for Cauchy) only rarely.
     EXPECT_LE(flagged.size(), s.outliers.size() + 10) << robustLossName(type);
@@ -316,7 +316,7 @@ TEST(IntrinsicCalibration, ParallelViewsWarn) {
   std::vector<Eigen::Isometry3d> fronto, spun;
   for (int i = 0; i < 10; ++i) {
     const Eigen::Vector3d c(40 * std::cos(i), 30 * std::sin(i), 500 + 10 * i);
-    fronto.push_back(boardPose(t, c, 0, 0, 0));                 // identical orientation
+    fronto.push_back(boardPose(t, c, 0, 0, 0));                   // identical orientation
     spun.push_back(boardPose(t, {0, 0, 550}, 30, 20, 36.0 * i));  // in-plane turns only
   }
   for (const auto* poses : {&fronto, &spun}) {
@@ -476,8 +476,8 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
   ASSERT_GE(views.size(), 10u);
   cv::Mat K, D, std_intr, std_extr, per_view;
   std::vector<cv::Mat> rv, tv;
-  const double cv_rms = cv::calibrateCamera(obj, img, cv::Size(640, 480), K, D, rv, tv, std_intr,
-                                            std_extr, per_view);
+  const double cv_rms =
+      cv::calibrateCamera(obj, img, cv::Size(640, 480), K, D, rv, tv, std_intr, std_extr, per_view);
   const auto r = calibrateIntrinsics(t, views, 640, 480);
   ASSERT_TRUE(r.ok) << r.error;
   std::printf("%zu views. OpenCV rms %.4f px, gonio rms %.4f px (%d iterations)\n", views.size(),
@@ -524,10 +524,11 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
     const auto rr = calibrateIntrinsics(t, views, 640, 480, o);
     ASSERT_TRUE(rr.ok) << rr.error;
     const auto dr = calibrationDistance(rr.camera, r.camera);
-    std::printf("%-6s c=1: rms %.4f px, fx %.3f fy %.3f cx %.3f cy %.3f k1 %.4f, "
-                "%zu down-weighted, D-bar to least squares %.4f px\n",
-                robustLossName(type), rr.rms_px, rr.camera.fx, rr.camera.fy, rr.camera.cx,
-                rr.camera.cy, rr.camera.dist[0], rr.downweighted.size(), dr.max_px);
+    std::printf(
+        "%-6s c=1: rms %.4f px, fx %.3f fy %.3f cx %.3f cy %.3f k1 %.4f, "
+        "%zu down-weighted, D-bar to least squares %.4f px\n",
+        robustLossName(type), rr.rms_px, rr.camera.fx, rr.camera.fy, rr.camera.cx, rr.camera.cy,
+        rr.camera.dist[0], rr.downweighted.size(), dr.max_px);
     for (const auto& dw : rr.downweighted)
       std::printf("    %s id %d: %.2f px, weight %.2f\n", views[dw.view].name.c_str(), dw.id,
                   dw.residual_px, dw.weight);

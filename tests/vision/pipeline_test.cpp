@@ -32,8 +32,8 @@ Outcome run(const gonio::test::Scene& s, const std::vector<double>& calib_deg, d
     ro.blur_sigma_px = blur;
     ro.noise_sigma_grey = noise;
     ro.seed = seed * 100 + i;
-    const RenderedFrame f = renderTarget(truth.camera, truth.target,
-                                         truth.axis.camFromTarget(calib_deg[i] * kDeg), ro);
+    const RenderedFrame f =
+        renderTarget(truth.camera, truth.target, truth.axis.camFromTarget(calib_deg[i] * kDeg), ro);
     std::string why;
     const auto board = detectBoardLabeled(f.image, truth.target, &why);
     EXPECT_TRUE(board.has_value()) << "calibration frame " << i << ": " << why;
@@ -72,10 +72,12 @@ Outcome run(const gonio::test::Scene& s, const std::vector<double>& calib_deg, d
     const double err = std::abs(wrapAngle(r.theta_rad - (th - calib_deg[0]) * kDeg)) / kDeg;
     if (occluded) {
       ++out.occluded;
-      if (r.ok()) ++out.occluded_ok, out.max_err_occluded_deg = std::max(out.max_err_occluded_deg, err);
+      if (r.ok())
+        ++out.occluded_ok, out.max_err_occluded_deg = std::max(out.max_err_occluded_deg, err);
     } else {
       ++out.unoccluded;
-      if (r.ok()) ++out.unoccluded_ok, out.max_err_unoccluded_deg = std::max(out.max_err_unoccluded_deg, err);
+      if (r.ok())
+        ++out.unoccluded_ok, out.max_err_unoccluded_deg = std::max(out.max_err_unoccluded_deg, err);
     }
   }
   return out;
@@ -94,15 +96,15 @@ TEST(Pipeline, BoardInThePlaneOfRotationOverTheWholeTurn) {
   const auto s = gonio::test::inPlaneScene();
   // Intrinsics cannot come from this sequence (every view has the same plane
   // orientation), so they are given, as a user would from `calibrate intrinsics`.
-  const Outcome o = run(s, {0, 40, 80, 120, 160, -160, -120, -80, -40, -10}, -180, 180, true,
-                        0.9, 2.0, 1);
+  const Outcome o =
+      run(s, {0, 40, 80, 120, 160, -160, -120, -80, -40, -10}, -180, 180, true, 0.9, 2.0, 1);
   expectGoals(o);
 }
 
 TEST(Pipeline, ObliqueRudderWithIntrinsicsFromTheSequence) {
   const auto s = gonio::test::obliqueScene();
-  const Outcome o = run(s, {0, -35, -25, -15, -5, 10, 20, 30, 36, -30, 25}, -35, 36, false,
-                        1.1, 2.5, 2);
+  const Outcome o =
+      run(s, {0, -35, -25, -15, -5, 10, 20, 30, 36, -30, 25}, -35, 36, false, 1.1, 2.5, 2);
   expectGoals(o);
 }
 

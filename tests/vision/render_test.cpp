@@ -66,11 +66,11 @@ TEST(Render, TopLeftSquareIsBlackAndColoursAlternate) {
   const CameraIntrinsics c = camera(false);
   const Eigen::Isometry3d T = pose();
   const RenderedFrame f = renderTarget(c, board(), T, clean());
-  EXPECT_LT(greyAt(f, c, T, -10, -10), 50);   // square (-1,-1): black
-  EXPECT_GT(greyAt(f, c, T, 10, -10), 200);   // its right neighbour: white
-  EXPECT_GT(greyAt(f, c, T, -10, 10), 200);   // its lower neighbour: white
-  EXPECT_LT(greyAt(f, c, T, 10, 10), 50);     // diagonal: black
-  EXPECT_GT(greyAt(f, c, T, -30, 50), 200);   // paper margin: white
+  EXPECT_LT(greyAt(f, c, T, -10, -10), 50);  // square (-1,-1): black
+  EXPECT_GT(greyAt(f, c, T, 10, -10), 200);  // its right neighbour: white
+  EXPECT_GT(greyAt(f, c, T, -10, 10), 200);  // its lower neighbour: white
+  EXPECT_LT(greyAt(f, c, T, 10, 10), 50);    // diagonal: black
+  EXPECT_GT(greyAt(f, c, T, -30, 50), 200);  // paper margin: white
 }
 
 // The rendered saddle points sit where project() says: OpenCV's cornerSubPix, started

@@ -24,7 +24,12 @@ struct Scene {
 inline Scene dongScene() {
   Scene s;
   auto& c = s.truth.camera;
-  c.width = 640; c.height = 480; c.fx = 800; c.fy = 800; c.cx = 322; c.cy = 243;
+  c.width = 640;
+  c.height = 480;
+  c.fx = 800;
+  c.fy = 800;
+  c.cx = 322;
+  c.cy = 243;
   s.truth.target = {Target::Type::kCheckerboard, 8, 6, 30.0};
   auto& a = s.truth.axis;
   const double beta = 40 * M_PI / 180;
@@ -56,14 +61,19 @@ inline Scene dongScene() {
 inline Scene inPlaneScene() {
   Scene s;
   auto& c = s.truth.camera;
-  c.width = 640; c.height = 480; c.fx = 820; c.fy = 818; c.cx = 318; c.cy = 244;
+  c.width = 640;
+  c.height = 480;
+  c.fx = 820;
+  c.fy = 818;
+  c.cx = 318;
+  c.cy = 244;
   c.dist = {-0.12, 0.05, 0.0004, -0.0003, 0};
   s.truth.target = {Target::Type::kCheckerboard, 9, 6, 20.0};
   auto& a = s.truth.axis;
   // target frame: origin 70 mm from the axis, board turned so the axis falls inside it
   // (target z points away from the camera: the printed face is seen)
-  a.rvec_world_from_target = rvecFromRotation(
-      Rz(2.6) * Eigen::Matrix3d(Eigen::Vector3d(1, -1, -1).asDiagonal()));
+  a.rvec_world_from_target =
+      rvecFromRotation(Rz(2.6) * Eigen::Matrix3d(Eigen::Vector3d(1, -1, -1).asDiagonal()));
   a.t_mm = 70;
   // camera 600 mm above the plane looking down -Z_w, slightly tilted
   Eigen::Matrix3d R_cw = Eigen::Vector3d(1, -1, -1).asDiagonal();
@@ -78,7 +88,12 @@ inline Scene inPlaneScene() {
 inline Scene obliqueScene() {
   Scene s;
   auto& c = s.truth.camera;
-  c.width = 640; c.height = 480; c.fx = 760; c.fy = 760; c.cx = 325; c.cy = 236;
+  c.width = 640;
+  c.height = 480;
+  c.fx = 760;
+  c.fy = 760;
+  c.cx = 325;
+  c.cy = 236;
   c.dist = {-0.2, 0.08, 0.0, 0.0, 0};
   s.truth.target = {Target::Type::kCheckerboard, 9, 6, 25.0};
   auto& a = s.truth.axis;

@@ -1,9 +1,8 @@
-#include "gonio/vision/frame_measurer.h"
-
 #include <gtest/gtest.h>
 
 #include <random>
 
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/rate_filter.h"
 #include "gonio/vision/render.h"
 #include "synthetic.h"
@@ -44,7 +43,8 @@ TEST(RateFilter, RateNoiseFarBelowFrameDifferencingOnASine) {
   }
   const double rms_fd = std::sqrt(s2_fd / count), rms_kf = std::sqrt(s2_kf / count);
   EXPECT_NEAR(rms_fd / kDeg, std::sqrt(2.0) * 0.002 * fps, 0.05);
-  EXPECT_LT(rms_kf, rms_fd / 10) << "filter " << rms_kf / kDeg << " deg/s, differencing " << rms_fd / kDeg;
+  EXPECT_LT(rms_kf, rms_fd / 10) << "filter " << rms_kf / kDeg << " deg/s, differencing "
+                                 << rms_fd / kDeg;
   EXPECT_LT(std::sqrt(s2_lag / count) / kDeg, 0.15);  // 1.2 % of the 12.6 deg/s peak rate
 }
 
@@ -105,7 +105,8 @@ TEST(FrameMeasurerTracking, NoBoardGivesNoAngleAndDropsTheLock) {
   const auto s = gonio::test::inPlaneScene();
   FrameMeasurer tr(s.truth);
   RenderOptions ro;
-  const auto img = renderTarget(s.truth.camera, s.truth.target, s.truth.axis.camFromTarget(0.3), ro).image;
+  const auto img =
+      renderTarget(s.truth.camera, s.truth.target, s.truth.axis.camFromTarget(0.3), ro).image;
   ASSERT_TRUE(tr.measure(img).result.ok());
   ASSERT_TRUE(tr.locked());
   cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(110));

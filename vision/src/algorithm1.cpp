@@ -58,13 +58,15 @@ AngleResult AngleEstimator::estimate(const std::vector<Eigen::Vector2d>& uv) con
   // rest of the board unexplained): is it the board in an image that moved?
   if (out.status == AngleStatus::kTooFewPoints || out.status == AngleStatus::kInconsistent)
     for (double theta : peaks)
-      if (AngleResult m = probeMovedCamera(*this, uv, theta); m.status == AngleStatus::kCalibrationMismatch)
+      if (AngleResult m = probeMovedCamera(*this, uv, theta);
+          m.status == AngleStatus::kCalibrationMismatch)
         return m;
   return out;
 }
 
 // Viewing rays of the image points in the world frame.
-std::vector<Eigen::Vector3d> AngleEstimator::viewingRays(const std::vector<Eigen::Vector2d>& uv) const {
+std::vector<Eigen::Vector3d> AngleEstimator::viewingRays(
+    const std::vector<Eigen::Vector2d>& uv) const {
   const Eigen::Matrix3d R_wc = R_cw_.transpose();
   std::vector<Eigen::Vector3d> ray(uv.size());
   for (size_t j = 0; j < uv.size(); ++j) {
@@ -101,7 +103,8 @@ AngleEvidence AngleEstimator::search(const std::vector<Eigen::Vector2d>& uv,
     const AngleResult first = hyps[0];
     for (AngleResult& r : gridShifts(first, uv, true, std::numeric_limits<double>::infinity())) {
       bool duplicate = false;
-      for (const AngleResult& h : hyps) duplicate |= angleDistance(h.theta_rad, r.theta_rad) < 0.1 * kDeg;
+      for (const AngleResult& h : hyps)
+        duplicate |= angleDistance(h.theta_rad, r.theta_rad) < 0.1 * kDeg;
       if (!duplicate) hyps.push_back(std::move(r));
     }
     sortHypotheses(&hyps);

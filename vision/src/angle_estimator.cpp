@@ -3,9 +3,9 @@
 #include <ceres/jet.h>
 
 #include <algorithm>
-#include <opencv2/imgproc.hpp>
 #include <cmath>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 
 #include "gonio/vision/angle_sigma.h"
 #include "gonio/vision/covariance.h"
@@ -40,15 +40,24 @@ double chiSquareQuantile(double k, double z) {
 
 const char* angleStatusName(AngleStatus s) {
   switch (s) {
-    case AngleStatus::kOk: return "ok";
-    case AngleStatus::kTooFewPoints: return "too_few_points";
-    case AngleStatus::kAmbiguous: return "ambiguous";
-    case AngleStatus::kResidual: return "residual";
-    case AngleStatus::kUncertain: return "uncertain";
-    case AngleStatus::kIneligible: return "ineligible";
-    case AngleStatus::kNoTarget: return "no_target";
-    case AngleStatus::kInconsistent: return "inconsistent";
-    case AngleStatus::kCalibrationMismatch: return "calibration_mismatch";
+    case AngleStatus::kOk:
+      return "ok";
+    case AngleStatus::kTooFewPoints:
+      return "too_few_points";
+    case AngleStatus::kAmbiguous:
+      return "ambiguous";
+    case AngleStatus::kResidual:
+      return "residual";
+    case AngleStatus::kUncertain:
+      return "uncertain";
+    case AngleStatus::kIneligible:
+      return "ineligible";
+    case AngleStatus::kNoTarget:
+      return "no_target";
+    case AngleStatus::kInconsistent:
+      return "inconsistent";
+    case AngleStatus::kCalibrationMismatch:
+      return "calibration_mismatch";
   }
   return "unknown";
 }
@@ -244,7 +253,8 @@ AngleResult AngleEstimator::refine(const std::vector<Eigen::Vector2d>& uv,
 
 // Ratio of the longest to the shortest grid edge between matched neighbours
 // (Dong 2015, sec. 5.B.1: d_max / d_min).
-double AngleEstimator::gridRatio(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const {
+double AngleEstimator::gridRatio(const AngleResult& r,
+                                 const std::vector<Eigen::Vector2d>& uv) const {
   const int n_targets = static_cast<int>(P_w0_.size());
   std::vector<int> where(n_targets, -1);
   for (size_t j = 0; j < uv.size(); ++j)
@@ -276,8 +286,8 @@ double AngleEstimator::fitLimitPx(int points) const {
 namespace {
 // A rival as good as the answer: as many points (nearly), a fit the noise
 // explains, another angle.
-bool rivalsAnswer(const AngleResult& rival, const AngleResult& best,
-                  const AngleEstimatorOptions& o, double rival_fit_limit_px) {
+bool rivalsAnswer(const AngleResult& rival, const AngleResult& best, const AngleEstimatorOptions& o,
+                  double rival_fit_limit_px) {
   return rival.status == AngleStatus::kOk && rival.points >= o.min_points &&
          rival.points >= o.ambiguity_ratio * best.points &&
          rival.rms_px <= std::min(o.max_rms_px, rival_fit_limit_px) &&
@@ -363,15 +373,17 @@ AngleResult AngleEstimator::rematchAt(const std::vector<Eigen::Vector2d>& uv, do
 
 // Of the image points inside the outline of the board predicted at r's angle,
 // the fraction r matched (1 when none is inside).
-double AngleEstimator::insideFraction(const AngleResult& r, const std::vector<Eigen::Vector2d>& uv) const {
+double AngleEstimator::insideFraction(const AngleResult& r,
+                                      const std::vector<Eigen::Vector2d>& uv) const {
   const std::vector<Eigen::Vector2d> pred = predict(r.theta_rad);
   std::vector<cv::Point2f> pts, hull;
   for (const auto& p : pred) pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
   cv::convexHull(pts, hull);
   int inside = 0, matched = 0;
   for (size_t j = 0; j < uv.size(); ++j) {
-    if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(uv[j].x()), static_cast<float>(uv[j].y())),
-                             false) < 0)
+    if (cv::pointPolygonTest(
+            hull, cv::Point2f(static_cast<float>(uv[j].x()), static_cast<float>(uv[j].y())),
+            false) < 0)
       continue;
     ++inside;
     matched += r.match[j] >= 0;

@@ -124,9 +124,10 @@ Eigen::Vector3d logRotation(const Eigen::Matrix3d& R) {
 // variance is reported as infinite); names the weakest direction's largest
 // components. `cols`: the normal matrix's columns in the 19 + theta layout.
 std::string poorlyConstrainedWarning(const CovarianceEstimate& ce, const std::vector<int>& cols) {
-  static const char* names[19] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3",
-                                  "rvec_wt.x", "rvec_wt.y", "rvec_wt.z", "rvec_cw.x",
-                                  "rvec_cw.y", "rvec_cw.z", "t", "T_cw.x", "T_cw.y", "T_cw.z"};
+  static const char* names[19] = {"fx",        "fy",        "cx",        "cy",        "k1",
+                                  "k2",        "p1",        "p2",        "k3",        "rvec_wt.x",
+                                  "rvec_wt.y", "rvec_wt.z", "rvec_cw.x", "rvec_cw.y", "rvec_cw.z",
+                                  "t",         "T_cw.x",    "T_cw.y",    "T_cw.z"};
   std::ostringstream w;
   w << "the calibration is poorly constrained (reciprocal condition of the normal matrix "
     << ce.reciprocal_condition << "): some combination of parameters is not determined by "
@@ -216,7 +217,8 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     return fail("axis calibration needs at least 3 views (the reference and 2 turned), got " +
                 std::to_string(views_in.size()));
   for (const LabeledView& v : views_in) {
-    if (v.ids.size() != v.uv.size()) return fail("view " + v.name + ": ids and points differ in count");
+    if (v.ids.size() != v.uv.size())
+      return fail("view " + v.name + ": ids and points differ in count");
     if (v.ids.size() < 6)
       return fail("view " + v.name + ": " + std::to_string(v.ids.size()) +
                   " points, at least 6 are needed");
@@ -227,7 +229,8 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
       if (!v.uv[k].allFinite()) return fail("view " + v.name + ": a point is not finite");
     }
   }
-  if (options.intrinsics && (options.intrinsics->width != width || options.intrinsics->height != height))
+  if (options.intrinsics &&
+      (options.intrinsics->width != width || options.intrinsics->height != height))
     return fail("the intrinsics are for " + std::to_string(options.intrinsics->width) + "x" +
                 std::to_string(options.intrinsics->height) + " images, these are " +
                 std::to_string(width) + "x" + std::to_string(height));
@@ -384,7 +387,7 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     std::vector<Eigen::Matrix3d> R_rel(m);
     std::vector<Eigen::Vector3d> T_rel(m);
     for (size_t i = 1; i < m; ++i) {
-      R_rel[i] = pose[i].R.transpose() * pose[0].R;                  // eq. 16
+      R_rel[i] = pose[i].R.transpose() * pose[0].R;  // eq. 16
       T_rel[i] = pose[i].R.transpose() * (pose[0].t - pose[i].t);
       const double s = std::abs(Eigen::AngleAxisd(R_rel[i]).angle());
       const double sn = std::abs(std::sin(s));
@@ -499,7 +502,8 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
       for (int p = crs.rows[r]; p < crs.rows[r + 1]; ++p) J(r, crs.cols[p]) = crs.values[p];
     std::vector<int> cols;
     for (int c = 0; c < 9; ++c) {
-      const bool fixed = !free_intr || std::find(fixed_intr.begin(), fixed_intr.end(), c) != fixed_intr.end();
+      const bool fixed =
+          !free_intr || std::find(fixed_intr.begin(), fixed_intr.end(), c) != fixed_intr.end();
       if (!fixed) cols.push_back(c);
     }
     for (int c = 9; c < ncols; ++c) cols.push_back(c);
@@ -517,8 +521,10 @@ AxisCalibrationResult calibrateAxis(const Target& target, const std::vector<Labe
     for (size_t c = 0; c < cols.size(); ++c) {
       const double sd = std::sqrt(ce.covariance(c, c));
       const int col = cols[c];
-      if (col < 9) res.intrinsics_stddev[col] = sd;
-      else if (col >= 19) res.theta_stddev_rad[col - 19 + 1] = sd;
+      if (col < 9)
+        res.intrinsics_stddev[col] = sd;
+      else if (col >= 19)
+        res.theta_stddev_rad[col - 19 + 1] = sd;
     }
     if (ce.null_dims > 0) res.warnings.push_back(poorlyConstrainedWarning(ce, cols));
   }

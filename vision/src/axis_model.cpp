@@ -20,10 +20,16 @@ Eigen::Vector3d rvecFromRotation(const Eigen::Matrix3d& R) {
 }
 
 std::array<double, AxisModel::kNumParams> AxisModel::params() const {
-  return {rvec_world_from_target[0], rvec_world_from_target[1], rvec_world_from_target[2],
-          rvec_cam_from_world[0],    rvec_cam_from_world[1],    rvec_cam_from_world[2],
+  return {rvec_world_from_target[0],
+          rvec_world_from_target[1],
+          rvec_world_from_target[2],
+          rvec_cam_from_world[0],
+          rvec_cam_from_world[1],
+          rvec_cam_from_world[2],
           t_mm,
-          T_cam_from_world[0],       T_cam_from_world[1],       T_cam_from_world[2]};
+          T_cam_from_world[0],
+          T_cam_from_world[1],
+          T_cam_from_world[2]};
 }
 
 AxisModel AxisModel::fromParams(const double* p) {
@@ -38,7 +44,9 @@ AxisModel AxisModel::fromParams(const double* p) {
 Eigen::Matrix3d AxisModel::R_world_from_target() const {
   return rotationFromRvec(rvec_world_from_target);
 }
-Eigen::Matrix3d AxisModel::R_cam_from_world() const { return rotationFromRvec(rvec_cam_from_world); }
+Eigen::Matrix3d AxisModel::R_cam_from_world() const {
+  return rotationFromRvec(rvec_cam_from_world);
+}
 
 Eigen::Isometry3d AxisModel::camFromTarget(double theta) const {
   Eigen::Isometry3d cam_from_target = Eigen::Isometry3d::Identity();
@@ -71,9 +79,12 @@ bool inImagePositive(const Eigen::Vector3d& a) {
 
 const char* directionWords(AxisDirectionRule rule) {
   switch (rule) {
-    case AxisDirectionRule::kTowardsCamera: return "towards the camera";
-    case AxisDirectionRule::kUpInImage: return "up in the image";
-    case AxisDirectionRule::kRightInImage: return "right in the image";
+    case AxisDirectionRule::kTowardsCamera:
+      return "towards the camera";
+    case AxisDirectionRule::kUpInImage:
+      return "up in the image";
+    case AxisDirectionRule::kRightInImage:
+      return "right in the image";
   }
   return "?";
 }
@@ -82,8 +93,8 @@ const char* directionWords(AxisDirectionRule rule) {
 std::string closeCallText(double margin_deg, const char* boundary, AxisDirectionRule rule) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.1f", margin_deg);
-  return std::string("the sign of the angle is a close call: the axis is ") + buf +
-         " deg from " + boundary + ", where the sign rule changes its choice; it was oriented " +
+  return std::string("the sign of the angle is a close call: the axis is ") + buf + " deg from " +
+         boundary + ", where the sign rule changes its choice; it was oriented " +
          directionWords(rule) + " (rule " + axisDirectionRuleName(rule) +
          "), and another calibration of this rig may choose the other sign";
 }
@@ -92,9 +103,12 @@ std::string closeCallText(double margin_deg, const char* boundary, AxisDirection
 
 const char* axisDirectionRuleName(AxisDirectionRule rule) {
   switch (rule) {
-    case AxisDirectionRule::kTowardsCamera: return "towards_camera";
-    case AxisDirectionRule::kUpInImage: return "up_in_image";
-    case AxisDirectionRule::kRightInImage: return "right_in_image";
+    case AxisDirectionRule::kTowardsCamera:
+      return "towards_camera";
+    case AxisDirectionRule::kUpInImage:
+      return "up_in_image";
+    case AxisDirectionRule::kRightInImage:
+      return "right_in_image";
   }
   return "?";
 }
@@ -114,7 +128,8 @@ AxisDirectionChoice chooseAxisDirection(const Eigen::Vector3d& direction) {
   const Eigen::Vector3d a = direction.normalized();
   // Angles of a out of the image plane and from the diagonal plane a.x = a.y.
   const double out_of_plane_deg = std::asin(std::min(1.0, std::abs(a.z()))) / kDeg;
-  const double from_diagonal_deg = std::asin(std::min(1.0, std::abs(a.x() - a.y()) / M_SQRT2)) / kDeg;
+  const double from_diagonal_deg =
+      std::asin(std::min(1.0, std::abs(a.x() - a.y()) / M_SQRT2)) / kDeg;
   AxisDirectionChoice c;
   if (out_of_plane_deg >= kAxisOutOfImagePlaneDeg) {
     c.rule = AxisDirectionRule::kTowardsCamera;
@@ -127,13 +142,15 @@ AxisDirectionChoice chooseAxisDirection(const Eigen::Vector3d& direction) {
   // the branch boundary where the two branches pick opposite signs.
   const bool branches_disagree = (a.z() < 0) != inImagePositive(a);
   if (c.rule != AxisDirectionRule::kTowardsCamera && from_diagonal_deg < kAxisDirectionCloseCallDeg)
-    c.close_call = closeCallText(from_diagonal_deg, "the image's up-left/down-right diagonal", c.rule);
+    c.close_call =
+        closeCallText(from_diagonal_deg, "the image's up-left/down-right diagonal", c.rule);
   else if (branches_disagree &&
            std::abs(out_of_plane_deg - kAxisOutOfImagePlaneDeg) < kAxisDirectionCloseCallDeg)
-    c.close_call = closeCallText(std::abs(out_of_plane_deg - kAxisOutOfImagePlaneDeg),
-                                 (std::to_string(static_cast<int>(kAxisOutOfImagePlaneDeg)) +
-                                  " deg out of the image plane").c_str(),
-                                 c.rule);
+    c.close_call = closeCallText(
+        std::abs(out_of_plane_deg - kAxisOutOfImagePlaneDeg),
+        (std::to_string(static_cast<int>(kAxisOutOfImagePlaneDeg)) + " deg out of the image plane")
+            .c_str(),
+        c.rule);
   return c;
 }
 

@@ -14,8 +14,7 @@ std::string checkModel(const CameraIntrinsics& c, const char* which) {
     if (!std::isfinite(x)) return std::string("camera ") + which + " has a non-finite parameter";
   if (!(c.fx > 0) || !(c.fy > 0))
     return std::string("camera ") + which + " has a non-positive focal length";
-  if (c.width <= 0 || c.height <= 0)
-    return std::string("camera ") + which + " has no image size";
+  if (c.width <= 0 || c.height <= 0) return std::string("camera ") + which + " has no image size";
   return {};
 }
 
@@ -65,7 +64,7 @@ CalibrationDistance calibrationDistance(const CameraIntrinsics& a, const CameraI
   for (const Eigen::Vector2d& n : rays) {
     const Eigen::Vector3d X(n.x(), n.y(), 1.0);
     const double dk = (project(a, X) - project(b, X)).norm();  // Li 2014, eq. 4.38
-    d.max_px = std::max(d.max_px, dk);                           // eq. 4.41, infinity norm
+    d.max_px = std::max(d.max_px, dk);                         // eq. 4.41, infinity norm
     sum += dk;
   }
   d.samples = int(rays.size());

@@ -45,11 +45,16 @@ Eigen::Vector2d project(const CameraIntrinsics& c, const Eigen::Vector3d& X,
     (*J_intr)(0, 2) = 1;
     (*J_intr)(1, 3) = 1;
     const double r4 = r2 * r2, r6 = r4 * r2;
-    (*J_intr)(0, 4) = c.fx * x * r2;  (*J_intr)(1, 4) = c.fy * y * r2;
-    (*J_intr)(0, 5) = c.fx * x * r4;  (*J_intr)(1, 5) = c.fy * y * r4;
-    (*J_intr)(0, 6) = c.fx * 2 * x * y;  (*J_intr)(1, 6) = c.fy * (r2 + 2 * y * y);
-    (*J_intr)(0, 7) = c.fx * (r2 + 2 * x * x);  (*J_intr)(1, 7) = c.fy * 2 * x * y;
-    (*J_intr)(0, 8) = c.fx * x * r6;  (*J_intr)(1, 8) = c.fy * y * r6;
+    (*J_intr)(0, 4) = c.fx * x * r2;
+    (*J_intr)(1, 4) = c.fy * y * r2;
+    (*J_intr)(0, 5) = c.fx * x * r4;
+    (*J_intr)(1, 5) = c.fy * y * r4;
+    (*J_intr)(0, 6) = c.fx * 2 * x * y;
+    (*J_intr)(1, 6) = c.fy * (r2 + 2 * y * y);
+    (*J_intr)(0, 7) = c.fx * (r2 + 2 * x * x);
+    (*J_intr)(1, 7) = c.fy * 2 * x * y;
+    (*J_intr)(0, 8) = c.fx * x * r6;
+    (*J_intr)(1, 8) = c.fy * y * r6;
   }
   return {c.fx * d.x() + c.cx, c.fy * d.y() + c.cy};
 }

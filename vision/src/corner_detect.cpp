@@ -3,10 +3,10 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
-#include <unordered_map>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <unordered_map>
 
 namespace gonio::vision {
 namespace {
@@ -75,8 +75,8 @@ struct SaddleFit {
 
 const SaddleFit& saddleFit(int half) {
   // Immutable after construction; function-local statics are thread-safe to initialise.
-  static const SaddleFit fits[] = {SaddleFit(1), SaddleFit(2), SaddleFit(3), SaddleFit(4),
-                                   SaddleFit(5), SaddleFit(6)};
+  static const SaddleFit fits[] = {SaddleFit(1), SaddleFit(2), SaddleFit(3),
+                                   SaddleFit(4), SaddleFit(5), SaddleFit(6)};
   return fits[std::clamp(half, 1, 6) - 1];
 }
 
@@ -159,8 +159,10 @@ RingTest ringTest(const cv::Mat& g, double x, double y, double radius, double mi
   for (int i = 0; i < kRingSamples; ++i) {
     const int lab = v[i] > mid + band ? 1 : (v[i] < mid - band ? -1 : 0);
     if (lab == 0) continue;
-    if (prev == 0) first = lab;
-    else if (lab != prev) ++changes;
+    if (prev == 0)
+      first = lab;
+    else if (lab != prev)
+      ++changes;
     prev = lab;
   }
   if (prev != 0 && prev != first) ++changes;
@@ -180,7 +182,8 @@ double outerRingRadius(const CornerDetectorOptions& o) {
 double ringCorrelation(const cv::Mat& g, double x, double y, double r1, double r2) {
   double a[kRingSamples], b[kRingSamples], ma = 0, mb = 0;
   for (int i = 0; i < kRingSamples; ++i) {
-    const double c = std::cos(2 * M_PI * i / kRingSamples), s = std::sin(2 * M_PI * i / kRingSamples);
+    const double c = std::cos(2 * M_PI * i / kRingSamples),
+                 s = std::sin(2 * M_PI * i / kRingSamples);
     a[i] = bilinear(g, x + r1 * c, y + r1 * s);
     b[i] = bilinear(g, x + r2 * c, y + r2 * s);
     ma += a[i];
@@ -266,7 +269,10 @@ std::vector<double> nearestNeighbourDistance(const std::vector<Eigen::Vector2d>&
   std::vector<double> nn(p.size(), 1e9);
   if (p.empty()) return nn;
   double x0 = 1e18, y0 = 1e18;
-  for (const auto& q : p) { x0 = std::min(x0, q.x()); y0 = std::min(y0, q.y()); }
+  for (const auto& q : p) {
+    x0 = std::min(x0, q.x());
+    y0 = std::min(y0, q.y());
+  }
   std::unordered_map<long long, std::vector<int>> grid;
   auto key = [&](const Eigen::Vector2d& q, int dx, int dy) {
     const long long cx = static_cast<long long>((q.x() - x0) / reach) + dx;
@@ -320,7 +326,7 @@ std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptio
 
   const int ri = std::max(1, static_cast<int>(std::lround(ring)));
   const int rd = std::max(1, static_cast<int>(std::lround(ring / std::sqrt(2.0))));
-  const int ring_off[8][2] = {{ri, 0}, {rd, rd}, {0, ri}, {-rd, rd},
+  const int ring_off[8][2] = {{ri, 0},  {rd, rd},   {0, ri},  {-rd, rd},
                               {-ri, 0}, {-rd, -rd}, {0, -ri}, {rd, -rd}};
   const float pre_contrast = static_cast<float>(0.4 * options.min_contrast);
   std::vector<Corner> cand;
@@ -409,13 +415,16 @@ std::vector<Eigen::Vector2d> refineCorners(const cv::Mat& gray,
   // Smooth only the region the predictions cover (plus the kernel and window reach).
   const SaddleFit& fit = saddleFit(refineHalfWindow(options));
   const double ring = ringRadius(options);
-  const int reach = static_cast<int>(std::ceil(radius_px + std::max<double>(6, outerRingRadius(options)))) + 3 +
-                    static_cast<int>(std::ceil(3 * options.smoothing_sigma_px));
+  const int reach =
+      static_cast<int>(std::ceil(radius_px + std::max<double>(6, outerRingRadius(options)))) + 3 +
+      static_cast<int>(std::ceil(3 * options.smoothing_sigma_px));
   double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
   for (const auto& p : predicted_uv) {
     if (!std::isfinite(p.x()) || !std::isfinite(p.y())) continue;
-    x0 = std::min(x0, p.x()); y0 = std::min(y0, p.y());
-    x1 = std::max(x1, p.x()); y1 = std::max(y1, p.y());
+    x0 = std::min(x0, p.x());
+    y0 = std::min(y0, p.y());
+    x1 = std::max(x1, p.x());
+    y1 = std::max(y1, p.y());
   }
   const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(x0)) - reach,
                                           static_cast<int>(std::floor(y0)) - reach),
@@ -479,9 +488,9 @@ std::optional<LabeledBoard> detectBoardLabeled(const cv::Mat& gray, const Target
     found = cv::findChessboardCorners(
         gray, pattern, corners,
         cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
-  if (!found) found = cv::findChessboardCornersSB(gray, pattern, corners,
-                                                  cv::CALIB_CB_NORMALIZE_IMAGE |
-                                                      cv::CALIB_CB_EXHAUSTIVE);
+  if (!found)
+    found = cv::findChessboardCornersSB(gray, pattern, corners,
+                                        cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE);
   if (!found || static_cast<int>(corners.size()) != target.numPoints())
     return fail("no checkerboard of " + std::to_string(target.cols) + " x " +
                 std::to_string(target.rows) + " inner corners found");
@@ -491,8 +500,10 @@ std::optional<LabeledBoard> detectBoardLabeled(const cv::Mat& gray, const Target
   for (int r = 0; r < target.rows; ++r)
     for (int c = 0; c < target.cols; ++c) {
       const cv::Point2f p = corners[r * target.cols + c];
-      if (c + 1 < target.cols) spacing = std::min<double>(spacing, cv::norm(corners[r * target.cols + c + 1] - p));
-      if (r + 1 < target.rows) spacing = std::min<double>(spacing, cv::norm(corners[(r + 1) * target.cols + c] - p));
+      if (c + 1 < target.cols)
+        spacing = std::min<double>(spacing, cv::norm(corners[r * target.cols + c + 1] - p));
+      if (r + 1 < target.rows)
+        spacing = std::min<double>(spacing, cv::norm(corners[(r + 1) * target.cols + c] - p));
     }
   CornerDetectorOptions o;
   o.min_spacing_px = std::max(3.0, spacing);

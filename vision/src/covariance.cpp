@@ -39,8 +39,8 @@ CovarianceEstimate covarianceFromNormalMatrix(const Eigen::MatrixXd& normal, dou
   }
   out.reciprocal_condition = lambda_max > 0 ? std::max(0.0, lambda(0)) / lambda_max : 0.0;
   out.weakest_direction = v.col(0);
-  out.covariance = sigma2 * d.asDiagonal() * v * inv_lambda.asDiagonal() * v.transpose() *
-                   d.asDiagonal();
+  out.covariance =
+      sigma2 * d.asDiagonal() * v * inv_lambda.asDiagonal() * v.transpose() * d.asDiagonal();
   const double inf = std::numeric_limits<double>::infinity();
   for (int j = 0; j < n; ++j) {
     if (!out.undetermined[j]) {

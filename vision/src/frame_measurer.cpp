@@ -7,7 +7,8 @@ std::string FrameMeasurerOptions::validate() const {
   return tracker.validate();
 }
 
-FrameMeasurer::FrameMeasurer(const AxisCalibration& calibration, const FrameMeasurerOptions& options)
+FrameMeasurer::FrameMeasurer(const AxisCalibration& calibration,
+                             const FrameMeasurerOptions& options)
     : est_(calibration, options.estimator), options_(options) {}
 
 // Tracking stage: the labeled corners near their prediction, gated; nothing

@@ -7,9 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <opencv2/calib3d.hpp>
-#include <limits>
 #include <set>
 
 #include "gonio/vision/covariance.h"
@@ -17,8 +17,8 @@
 namespace gonio::vision {
 namespace {
 
-constexpr const char* kParamNames[CameraIntrinsics::kNumParams] = {
-    "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
+constexpr const char* kParamNames[CameraIntrinsics::kNumParams] = {"fx", "fy", "cx", "cy", "k1",
+                                                                   "k2", "p1", "p2", "k3"};
 
 // Reprojection error of one target point in one view, in the shape of Ceres'
 // examples/simple_bundle_adjuster.cc. Parameter blocks: the 9 intrinsics
@@ -30,8 +30,7 @@ struct ReprojectionError {
 
   template <typename T>
   bool operator()(const T* intrinsics, const T* cam_from_target, T* residual) const {
-    const T X_target[3] = {T(point_in_target.x()), T(point_in_target.y()),
-                           T(point_in_target.z())};
+    const T X_target[3] = {T(point_in_target.x()), T(point_in_target.y()), T(point_in_target.z())};
     T X_cam[3];
     ceres::AngleAxisRotatePoint(cam_from_target, X_target, X_cam);
     X_cam[0] += cam_from_target[3];
@@ -211,8 +210,8 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
   std::vector<std::array<double, 6>> poses;
   bool generic_start = false;
   size_t failed_view = 0;
-  if (!closedFormStart(target, views, image_width, image_height, &start, &poses,
-                       &generic_start, &failed_view)) {
+  if (!closedFormStart(target, views, image_width, image_height, &start, &poses, &generic_start,
+                       &failed_view)) {
     result.error = "could not find a starting pose for view " + std::to_string(failed_view) +
                    (views[failed_view].name.empty() ? "" : " (" + views[failed_view].name + ")") +
                    ": are its points in a line, or its ids inconsistent with the target?";
@@ -239,8 +238,10 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
   int total_iterations = 0;
   for (size_t stage = 0; stage < scales.size(); ++stage) {
     RobustLossOptions loss = options.loss;
-    if (scales[stage] == 0.0) loss.type = RobustLossType::kNone;
-    else loss.scale_px = scales[stage];
+    if (scales[stage] == 0.0)
+      loss.type = RobustLossType::kNone;
+    else
+      loss.scale_px = scales[stage];
     problem = std::make_unique<ceres::Problem>(problem_options);
     problem->AddParameterBlock(intr.data(), CameraIntrinsics::kNumParams);
     if (!fixed.empty())
@@ -337,8 +338,8 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
     problem->Evaluate(eval, nullptr, &residuals, nullptr, &J);
     // Rows 2i, 2i+1 belong to observation i, in the order they were added.
     for (int obs = 0; 2 * obs + 1 < J.num_rows; ++obs) {
-      const double sq = residuals[2 * obs] * residuals[2 * obs] +
-                        residuals[2 * obs + 1] * residuals[2 * obs + 1];
+      const double sq =
+          residuals[2 * obs] * residuals[2 * obs] + residuals[2 * obs + 1] * residuals[2 * obs + 1];
       double rho[3] = {sq, 1.0, 0.0};
       if (loss) loss->Evaluate(sq, rho);
       const double a = std::max(0.0, rho[1] + rho[2] * sq);
@@ -351,9 +352,8 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
     }
   }
   const double m_minus_n = 2.0 * double(n_points) - n_free;
-  const double sigma2 = (m_minus_n > 0 && sum_a > 0)
-                            ? (sum_psi2 / m_minus_n) / (sum_a / double(n_points))
-                            : 0.0;
+  const double sigma2 =
+      (m_minus_n > 0 && sum_a > 0) ? (sum_psi2 / m_minus_n) / (sum_a / double(n_points)) : 0.0;
 
   // sigma2 H^-1, infinite along any direction the views do not determine.
   const CovarianceEstimate ce = covarianceFromNormalMatrix(H, sigma2);
@@ -387,8 +387,8 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
     for (size_t b = a + 1; b < views.size(); ++b) {
       const Eigen::Vector3d na = result.cam_from_target[a].linear().col(2);
       const Eigen::Vector3d nb = result.cam_from_target[b].linear().col(2);
-      max_normal_angle_deg = std::max(
-          max_normal_angle_deg, std::acos(std::clamp(na.dot(nb), -1.0, 1.0)) * 180.0 / M_PI);
+      max_normal_angle_deg = std::max(max_normal_angle_deg,
+                                      std::acos(std::clamp(na.dot(nb), -1.0, 1.0)) * 180.0 / M_PI);
     }
   if (max_normal_angle_deg < 5.0)
     result.warnings.push_back(
@@ -406,8 +406,7 @@ IntrinsicCalibrationResult calibrateIntrinsics(const Target& target,
     if (std::isfinite(result.stddev[i]) && result.stddev[i] > 0.01 * std::abs(f))
       result.warnings.push_back(std::string(kParamNames[i]) + " is poorly determined: +/- " +
                                 fmt("%.1f", result.stddev[i]) + " px (" +
-                                fmt("%.1f", 100 * result.stddev[i] / std::abs(f)) +
-                                " %, 1 sigma)");
+                                fmt("%.1f", 100 * result.stddev[i] / std::abs(f)) + " %, 1 sigma)");
   }
   if (result.downweighted.size() > n_points / 10)
     result.warnings.push_back(

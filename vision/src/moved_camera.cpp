@@ -21,7 +21,8 @@ struct SimilarityFit {
 
 // Gauss-Newton over (theta, du, dv, roll, log zoom) on the matched pairs;
 // numeric Jacobian (a rare path: only frames no angle explains).
-SimilarityFit fitAngleAndSimilarity(const AngleEstimator& est, const std::vector<Eigen::Vector2d>& uv,
+SimilarityFit fitAngleAndSimilarity(const AngleEstimator& est,
+                                    const std::vector<Eigen::Vector2d>& uv,
                                     const std::vector<int>& ids, double theta0) {
   const CameraIntrinsics& cam = est.calibration().camera;
   const Eigen::Vector2d c(cam.cx, cam.cy);
@@ -58,7 +59,8 @@ SimilarityFit fitAngleAndSimilarity(const AngleEstimator& est, const std::vector
   Eigen::Matrix<double, 5, 1> still = Eigen::Matrix<double, 5, 1>::Zero();
   still[0] = x[0];
   const double nn = std::max(n, 1);
-  return {x[0], std::sqrt(residuals(x).squaredNorm() / nn), std::sqrt(residuals(still).squaredNorm() / nn)};
+  return {x[0], std::sqrt(residuals(x).squaredNorm() / nn),
+          std::sqrt(residuals(still).squaredNorm() / nn)};
 }
 
 }  // namespace

@@ -29,9 +29,9 @@ inline double filteredInterval(double a, double lo, double hi, double w) {
 // Everything needed to shade one sample, in board units of one square: a = x/square + 1,
 // b = y/square + 1, so the squares occupy a in [0, cols+1], b in [0, rows+1].
 struct Shader {
-  double a_hi, b_hi;            // cols + 1, rows + 1
-  double margin;                // paper margin, squares
-  double black, white, back;    // radiance
+  double a_hi, b_hi;          // cols + 1, rows + 1
+  double margin;              // paper margin, squares
+  double black, white, back;  // radiance
   bool front;
 
   // Radiance of the board at (a, b) box-filtered with widths (wa, wb), blended over
@@ -78,8 +78,7 @@ cv::Mat backgroundTexture(int width, int height, double amplitude, std::uint64_t
 }  // namespace
 
 RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
-                           const Eigen::Isometry3d& cam_from_target,
-                           const RenderOptions& options) {
+                           const Eigen::Isometry3d& cam_from_target, const RenderOptions& options) {
   const int W = camera.width, H = camera.height;
   const int S = std::max(1, options.supersample);
   RenderedFrame frame;
@@ -110,8 +109,7 @@ RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
     std::vector<Eigen::Vector2d> coarse(static_cast<size_t>(CW) * CH);
     for (int j = 0; j < CH; ++j)
       for (int i = 0; i < CW; ++i)
-        coarse[j * CW + i] =
-            unprojectToNormalized(camera, {i * kStep - 0.5, j * kStep - 0.5});
+        coarse[j * CW + i] = unprojectToNormalized(camera, {i * kStep - 0.5, j * kStep - 0.5});
     for (int y = 0; y < GH; ++y) {
       const int j = std::min(y / kStep, CH - 2);
       const double fy = (y - j * kStep) / double(kStep);
@@ -142,8 +140,13 @@ RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
   for (size_t k = 0; k < nx.size(); ++k) gok[k] = boardAt(nx[k], ny[k], &ga[k], &gb[k]);
 
   const cv::Mat bg = backgroundTexture(W, H, options.background_texture_grey, options.seed);
-  Shader shade{target.cols + 1.0, target.rows + 1.0, options.margin_squares, options.black_grey,
-               options.white_grey, options.back_grey, front};
+  Shader shade{target.cols + 1.0,
+               target.rows + 1.0,
+               options.margin_squares,
+               options.black_grey,
+               options.white_grey,
+               options.back_grey,
+               front};
   const double bg_mean = options.background_grey;
   const double a_lo = -options.margin_squares, a_hi = target.cols + 1.0 + options.margin_squares;
   const double b_lo = a_lo, b_hi = target.rows + 1.0 + options.margin_squares;

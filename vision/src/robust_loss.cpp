@@ -53,10 +53,14 @@ std::optional<RobustLossType> parseRobustLossType(const std::string& name) {
 
 const char* robustLossName(RobustLossType type) {
   switch (type) {
-    case RobustLossType::kNone: return "none";
-    case RobustLossType::kHuber: return "huber";
-    case RobustLossType::kCauchy: return "cauchy";
-    case RobustLossType::kWelsch: return "welsch";
+    case RobustLossType::kNone:
+      return "none";
+    case RobustLossType::kHuber:
+      return "huber";
+    case RobustLossType::kCauchy:
+      return "cauchy";
+    case RobustLossType::kWelsch:
+      return "welsch";
   }
   return "unknown";
 }
@@ -66,13 +70,17 @@ ceres::LossFunction* makeLossFunction(const RobustLossOptions& options) {
   const double c = options.scale_px;
   switch (options.type) {
     // Ceres: rho(s) = s for s <= c^2, 2 c sqrt(s) - c^2 beyond.
-    case RobustLossType::kHuber: return new ceres::HuberLoss(c);
+    case RobustLossType::kHuber:
+      return new ceres::HuberLoss(c);
     // Ceres: rho(s) = c^2 log(1 + s / c^2); Li 2014 eq. 4.28 (its eqs. 4.29-4.32
     // carry a 1/ln(10) from a base-10 log that eq. 4.28 does not have; the
     // natural log keeps rho'(0) = 1, i.e. inliers weigh as in least squares).
-    case RobustLossType::kCauchy: return new ceres::CauchyLoss(c);
-    case RobustLossType::kWelsch: return new WelschLoss(c);
-    case RobustLossType::kNone: break;
+    case RobustLossType::kCauchy:
+      return new ceres::CauchyLoss(c);
+    case RobustLossType::kWelsch:
+      return new WelschLoss(c);
+    case RobustLossType::kNone:
+      break;
   }
   return nullptr;
 }
@@ -82,10 +90,14 @@ double robustWeight(const RobustLossOptions& options, double r_px) {
   const double c = options.scale_px;
   const double s = r_px * r_px;
   switch (options.type) {
-    case RobustLossType::kHuber: return std::abs(r_px) <= c ? 1.0 : c / std::abs(r_px);
-    case RobustLossType::kCauchy: return 1.0 / (1.0 + s / (c * c));
-    case RobustLossType::kWelsch: return std::exp(-s / (c * c));
-    case RobustLossType::kNone: break;
+    case RobustLossType::kHuber:
+      return std::abs(r_px) <= c ? 1.0 : c / std::abs(r_px);
+    case RobustLossType::kCauchy:
+      return 1.0 / (1.0 + s / (c * c));
+    case RobustLossType::kWelsch:
+      return std::exp(-s / (c * c));
+    case RobustLossType::kNone:
+      break;
   }
   return 1.0;
 }

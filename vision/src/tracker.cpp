@@ -7,7 +7,8 @@ namespace gonio::vision {
 
 std::string TrackerOptions::validate() const {
   if (!(search_fraction > 0 && search_fraction < 0.5))
-    return "search_fraction must be in (0, 0.5): beyond half the spacing a corner can snap to its neighbour";
+    return "search_fraction must be in (0, 0.5): beyond half the spacing a corner can snap to its "
+           "neighbour";
   if (!(min_tracked_fraction > 0 && min_tracked_fraction <= 1))
     return "min_tracked_fraction must be in (0, 1]";
   if (image_margin_px < 0) return "image_margin_px must not be negative";
@@ -20,7 +21,8 @@ double smallestSpacing(const Target& t, const std::vector<Eigen::Vector2d>& pred
   double spacing = std::numeric_limits<double>::infinity();
   for (int id = 0; id < t.numPoints(); ++id) {
     if (id % t.cols + 1 < t.cols) spacing = std::min(spacing, (pred[id + 1] - pred[id]).norm());
-    if (id + t.cols < t.numPoints()) spacing = std::min(spacing, (pred[id + t.cols] - pred[id]).norm());
+    if (id + t.cols < t.numPoints())
+      spacing = std::min(spacing, (pred[id + t.cols] - pred[id]).norm());
   }
   return spacing;
 }

@@ -25,7 +25,7 @@ class FolderCamera final : public PacedCamera {
   std::vector<std::string> files_;  // full paths, in play order
   std::size_t next_ = 0;            // index into files_
   int width_ = 0, height_ = 0;
-  cv::Mat first_;                   // the first image, decoded in open()
+  cv::Mat first_;  // the first image, decoded in open()
 };
 
 }  // namespace gonio::camera

@@ -35,8 +35,8 @@ bool SyntheticCamera::open(std::string* why) {
     const auto n = static_cast<std::size_t>(s.ring_frames);
     ring_.resize(n);
     for (std::size_t i = 0; i < n; ++i)
-      ring_angles_deg_.push_back(s.trajectory.angleDeg(period_s * static_cast<double>(i) /
-                                                       static_cast<double>(n)));
+      ring_angles_deg_.push_back(
+          s.trajectory.angleDeg(period_s * static_cast<double>(i) / static_cast<double>(n)));
     // The renderer is pure: render the ring on a few threads (start() only).
     const std::size_t threads = std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1,
                                                         std::min(kMaxRingRenderThreads, n));

@@ -12,9 +12,12 @@ bool VideoCamera::read(cv::Mat* grey) {
   } catch (const cv::Exception&) {
     return false;
   }
-  if (m.channels() == 3) cv::cvtColor(m, *grey, cv::COLOR_BGR2GRAY);
-  else if (m.channels() == 4) cv::cvtColor(m, *grey, cv::COLOR_BGRA2GRAY);
-  else *grey = m.clone();  // the capture may reuse its buffer
+  if (m.channels() == 3)
+    cv::cvtColor(m, *grey, cv::COLOR_BGR2GRAY);
+  else if (m.channels() == 4)
+    cv::cvtColor(m, *grey, cv::COLOR_BGRA2GRAY);
+  else
+    *grey = m.clone();  // the capture may reuse its buffer
   if (grey->depth() != CV_8U) grey->convertTo(*grey, CV_8U);
   return true;
 }

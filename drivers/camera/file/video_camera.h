@@ -25,7 +25,7 @@ class VideoCamera final : public PacedCamera {
   bool read(cv::Mat* grey);
 
   cv::VideoCapture capture_;
-  cv::Mat first_;        // the first frame, read in open()
+  cv::Mat first_;  // the first frame, read in open()
   std::uint64_t frames_in_pass_ = 0;
   int width_ = 0, height_ = 0;
 };

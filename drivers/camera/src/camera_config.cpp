@@ -74,8 +74,8 @@ std::string SyntheticConfig::validate() const {
     if (ring_frames < 1)
       w.push_back("synthetic: ring_frames must be 1 or more (got " + str(ring_frames) + ")");
     else if (!fits(ring_frames))
-      w.push_back("synthetic: ring_frames " + str(ring_frames) + " images of " +
-                  str(camera.width) + "x" + str(camera.height) + " exceed the 1 GiB bound");
+      w.push_back("synthetic: ring_frames " + str(ring_frames) + " images of " + str(camera.width) +
+                  "x" + str(camera.height) + " exceed the 1 GiB bound");
   } else if (mode != "exact") {
     w.push_back("synthetic: mode '" + mode + "' is not one of exact, grid, ring");
   }

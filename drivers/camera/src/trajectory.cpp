@@ -27,8 +27,8 @@ double Trajectory::periodS() const {
 
 double Trajectory::angleDeg(double t_s) const {
   if (kind == "sine") {
-    return offset_deg + amplitude_deg * std::sin(2.0 * M_PI * phase(t_s, 1.0 / frequency_hz) *
-                                                 frequency_hz);
+    return offset_deg +
+           amplitude_deg * std::sin(2.0 * M_PI * phase(t_s, 1.0 / frequency_hz) * frequency_hz);
   }
   if (kind == "steps") {
     const double p = phase(t_s, periodS());

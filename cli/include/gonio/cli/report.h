@@ -10,12 +10,12 @@
 namespace gonio::cli {
 
 struct AccuracyRow {
-  std::string label;       // "unoccluded", "occluded", "all"
-  int frames = 0;          // truth frames in this group
-  int answered = 0;        // status ok
-  double max_abs_error_deg = 0;   // over the answered frames
+  std::string label;             // "unoccluded", "occluded", "all"
+  int frames = 0;                // truth frames in this group
+  int answered = 0;              // status ok
+  double max_abs_error_deg = 0;  // over the answered frames
   double rms_error_deg = 0;
-  int ok_but_wrong = 0;    // answered with |error| > wrong_deg
+  int ok_but_wrong = 0;                     // answered with |error| > wrong_deg
   std::map<std::string, int> not_answered;  // status -> count ("missing" if absent)
 };
 

@@ -36,7 +36,7 @@ struct ScenePreset {
   std::string name;
   vision::CameraIntrinsics camera;
   vision::Target target;
-  vision::AxisModel axis;            // canonical (canonicalizeAxisDirection)
+  vision::AxisModel axis;                       // canonical (canonicalizeAxisDirection)
   double calib_min_deg = 0, calib_max_deg = 0;  // unoccluded, eligible range for calibration
   double test_min_deg = 0, test_max_deg = 0;    // range of test angles
 };
@@ -47,7 +47,7 @@ vision::Target nominalTarget();              // 6 x 8, 30 mm
 
 // `width` x `height` image (0, 0 = the preset's 640 x 480).
 io::Result<ScenePreset> makeScene(const std::string& placement, const vision::Target& target,
-                              const std::string& distortion = "none", int width = 0,
-                              int height = 0);
+                                  const std::string& distortion = "none", int width = 0,
+                                  int height = 0);
 
 }  // namespace gonio::cli

@@ -24,12 +24,12 @@ enum class CameraState { kStarting, kStreaming, kTimeout, kEnded, kFailed };
 const char* cameraStateName(CameraState s);
 
 struct AxisStats {
-  std::uint64_t frames = 0;         // delivered by the camera
-  std::uint64_t frames_dropped = 0; // dropped by the queue (measurement slower than the camera)
-  std::uint64_t measured = 0;       // processed by the measure thread
-  std::uint64_t ok = 0;             // with a valid angle (published as ok)
-  std::uint64_t tracked = 0;        // answered by tracking
-  std::uint64_t heartbeat = 0;      // measure-loop iterations (watchdog progress)
+  std::uint64_t frames = 0;          // delivered by the camera
+  std::uint64_t frames_dropped = 0;  // dropped by the queue (measurement slower than the camera)
+  std::uint64_t measured = 0;        // processed by the measure thread
+  std::uint64_t ok = 0;              // with a valid angle (published as ok)
+  std::uint64_t tracked = 0;         // answered by tracking
+  std::uint64_t heartbeat = 0;       // measure-loop iterations (watchdog progress)
 };
 
 class AxisRunner {
@@ -88,7 +88,7 @@ class AxisRunner {
 
   std::atomic<bool> stop_{false};
   std::thread acq_thread_, meas_thread_;
-  mutable std::mutex mu_;              // guards queue_, calibration_, camera_error_
+  mutable std::mutex mu_;  // guards queue_, calibration_, camera_error_
   std::condition_variable cv_;
   std::deque<Arrived> queue_;
   std::shared_ptr<const vision::AxisCalibration> calibration_;
@@ -100,7 +100,8 @@ class AxisRunner {
   TareSetting tare_;
   std::atomic<bool> enabled_{true};
   std::atomic<double> last_raw_deg_{std::numeric_limits<double>::quiet_NaN()};
-  std::atomic<std::uint64_t> frames_{0}, dropped_{0}, measured_{0}, ok_{0}, tracked_{0}, heartbeat_{0};
+  std::atomic<std::uint64_t> frames_{0}, dropped_{0}, measured_{0}, ok_{0}, tracked_{0},
+      heartbeat_{0};
 };
 
 }  // namespace gonio::daemon

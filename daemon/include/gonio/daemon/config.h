@@ -8,36 +8,36 @@
 #include <string>
 #include <vector>
 
-#include "gonio/io/result.h"
 #include "gonio/bus/can/candump_log.h"
 #include "gonio/bus/can/encoder.h"
 #include "gonio/bus/modbus/modbus_server.h"
 #include "gonio/camera/camera_config.h"
-#include "gonio/vision/rate_filter.h"
+#include "gonio/io/result.h"
 #include "gonio/vision/frame_measurer.h"
+#include "gonio/vision/rate_filter.h"
 
 namespace gonio::daemon {
 
 struct AxisConfig {
-  std::string name;                 // [a-z0-9_-]+, unique; names the state file
-  std::string calibration_path;     // axis calibration (cv::FileStorage YAML)
+  std::string name;              // [a-z0-9_-]+, unique; names the state file
+  std::string calibration_path;  // axis calibration (cv::FileStorage YAML)
   camera::CameraConfig camera;
-  std::string scene_path;           // synthetic camera: the calibration file it renders (truth)
+  std::string scene_path;  // synthetic camera: the calibration file it renders (truth)
   vision::AngleEstimatorOptions estimator;
   vision::TrackerOptions tracker;
   vision::RateFilterOptions rate;
   vision::FrameMeasurerOptions measurerOptions() const { return {estimator, tracker, tracking}; }
-  bool tracking = true;             // false: full detection on every frame
+  bool tracking = true;  // false: full detection on every frame
   // This many consecutive frames that the calibration no longer fits
   // (calibration_mismatch or residual) raise the CalibrationMismatch alarm;
   // as many consecutive ok frames, or a calibration reload, clear it.
   int mismatch_alarm_frames = 5;
-  int direction = 1;                // default sign (the state file's tare/direction win)
+  int direction = 1;  // default sign (the state file's tare/direction win)
 };
 
 struct CanOutputConfig {
   bool enabled = true;
-  std::string transport = "log";    // "log" (candump file) or "socketcan"
+  std::string transport = "log";  // "log" (candump file) or "socketcan"
   std::string log_path = "goniod-can.log";
   std::string interface = "can0";
   bus::can::CanEncoderConfig encoder;
@@ -49,10 +49,10 @@ struct ModbusOutputConfig {
 };
 
 struct DaemonConfig {
-  std::string path;                 // the file read (absolute)
+  std::string path;  // the file read (absolute)
   std::string state_dir = "/var/lib/goniod";
-  int stale_timeout_ms = 150;       // no fresh measurement for this long: stale
-  std::string session_log;          // CSV of every measurement ("" = none)
+  int stale_timeout_ms = 150;  // no fresh measurement for this long: stale
+  std::string session_log;     // CSV of every measurement ("" = none)
   std::vector<AxisConfig> axes;
   CanOutputConfig can;
   ModbusOutputConfig modbus;

@@ -42,8 +42,7 @@ class AxisSlot {
   void store(const Measurement& m) {
     std::uint32_t s = seq_.load(std::memory_order_relaxed);
     // Writers of one axis exclude each other (documented: one writer per axis).
-    while ((s & 1u) != 0 ||
-           !seq_.compare_exchange_weak(s, s + 1, std::memory_order_relaxed)) {
+    while ((s & 1u) != 0 || !seq_.compare_exchange_weak(s, s + 1, std::memory_order_relaxed)) {
       s = seq_.load(std::memory_order_relaxed);
     }
     std::atomic_thread_fence(std::memory_order_release);
@@ -108,12 +107,12 @@ struct Client {
   int fd = -1;
   std::array<std::uint8_t, 2 * MODBUS_TCP_MAX_ADU_LENGTH> buf{};
   std::size_t len = 0;
-  std::int64_t last_request_ns = 0;  // last complete request (or connect)
+  std::int64_t last_request_ns = 0;   // last complete request (or connect)
   std::int64_t partial_since_ns = 0;  // 0: no partial request buffered
   bool dead = false;
 };
 
-constexpr int kBaudRates[] = {1200,  2400,  4800,   9600,   19200,  38400,
+constexpr int kBaudRates[] = {1200,  2400,   4800,   9600,   19200, 38400,
                               57600, 115200, 230400, 460800, 921600};
 constexpr int kTcpBacklog = 64;
 constexpr int kClientSndBufBytes = 64 * 1024;  // a client that leaves this unread is dropped
@@ -125,8 +124,8 @@ std::string ModbusServerConfig::validate() const {
   if (transport != "tcp" && transport != "rtu")
     return "modbus transport must be \"tcp\" or \"rtu\", not \"" + transport + "\"";
   if (word_order != "ABCD" && word_order != "CDAB")
-    return "modbus word_order must be \"ABCD\" (high word first) or \"CDAB\", not \"" +
-           word_order + "\"";
+    return "modbus word_order must be \"ABCD\" (high word first) or \"CDAB\", not \"" + word_order +
+           "\"";
   if (num_axes < 1 || num_axes > 16)
     return "modbus serves 1..16 axes, not " + std::to_string(num_axes);
   if (stale_timeout_ms < 1 || stale_timeout_ms > 60000)
@@ -363,8 +362,10 @@ struct ModbusServer::Impl {
     }
     std::memmove(c.buf.data(), c.buf.data() + pos, c.len - pos);
     c.len -= pos;
-    if (c.len == 0) c.partial_since_ns = 0;
-    else if (completed || c.partial_since_ns == 0) c.partial_since_ns = now;
+    if (c.len == 0)
+      c.partial_since_ns = 0;
+    else if (completed || c.partial_since_ns == 0)
+      c.partial_since_ns = now;
   }
 
   void runTcp() {

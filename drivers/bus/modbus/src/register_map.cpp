@@ -11,10 +11,14 @@ namespace gonio::bus::modbus {
 
 std::string toString(CommandKind kind) {
   switch (kind) {
-    case CommandKind::kTare: return "tare";
-    case CommandKind::kSetTareOffset: return "tare_offset";
-    case CommandKind::kSetDirection: return "direction";
-    case CommandKind::kSetEnabled: return "enable";
+    case CommandKind::kTare:
+      return "tare";
+    case CommandKind::kSetTareOffset:
+      return "tare_offset";
+    case CommandKind::kSetDirection:
+      return "direction";
+    case CommandKind::kSetEnabled:
+      return "enable";
   }
   return "?";
 }
@@ -60,7 +64,7 @@ std::uint32_t ageMs(const AxisSnapshot& a, std::int64_t now_mono_ns) {
   const std::int64_t age_ns = std::max<std::int64_t>(0, now_mono_ns - t);
   const std::int64_t age_ms = age_ns / 1000000;
   return age_ms >= static_cast<std::int64_t>(kAgeNever) ? kAgeNever - 1
-                                                         : static_cast<std::uint32_t>(age_ms);
+                                                        : static_cast<std::uint32_t>(age_ms);
 }
 
 void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,

@@ -58,8 +58,7 @@ PduCheck checkPdu(const std::uint8_t* pdu, int pdu_len, int num_axes, WordOrder 
     case kFcWriteRead: {
       if (pdu_len < 10) return fail(kExIllegalValue);
       const int read_count = u16At(pdu + 3), write_count = u16At(pdu + 7), bytes = pdu[9];
-      if (write_count < 1 || write_count > 121 || bytes != 2 * write_count ||
-          pdu_len != 10 + bytes)
+      if (write_count < 1 || write_count > 121 || bytes != 2 * write_count || pdu_len != 10 + bytes)
         return fail(kExIllegalValue);
       if (int e = checkRead(u16At(pdu + 1), read_count, 125, nb_registers)) return fail(e);
       const auto w = wordsAt(pdu + 10, write_count);

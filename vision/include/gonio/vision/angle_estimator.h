@@ -15,13 +15,13 @@ namespace gonio::vision {
 
 enum class AngleStatus {
   kOk,
-  kTooFewPoints,   // fewer matched points than min_points
-  kAmbiguous,      // two histogram peaks of similar height, far apart
-  kResidual,       // residual RMS above max_rms_px (and within what the calibration explains)
-  kUncertain,      // sigma_theta above max_sigma_deg
-  kIneligible,     // oblique view: d_max > eligibility_ratio * d_min (Dong sec. 5.B.1)
-  kNoTarget,       // no image points at all: no board in the frame
-  kInconsistent,   // the image points inside the predicted board do not fit it
+  kTooFewPoints,  // fewer matched points than min_points
+  kAmbiguous,     // two histogram peaks of similar height, far apart
+  kResidual,      // residual RMS above max_rms_px (and within what the calibration explains)
+  kUncertain,     // sigma_theta above max_sigma_deg
+  kIneligible,    // oblique view: d_max > eligibility_ratio * d_min (Dong sec. 5.B.1)
+  kNoTarget,      // no image points at all: no board in the frame
+  kInconsistent,  // the image points inside the predicted board do not fit it
   // The residuals are far above the corner noise the calibration saw: the
   // calibration no longer fits the images (camera moved, zoomed or rolled).
   kCalibrationMismatch,
@@ -29,16 +29,16 @@ enum class AngleStatus {
 const char* angleStatusName(AngleStatus s);  // one word: ok, too_few_points, ...
 
 struct AngleEstimatorOptions {
-  double tau_m_fraction = 0.1;       // tau_m = fraction * d (Dong: 0.1 d)
-  double tau_alpha_deg = 1.0;        // histogram half-width (Dong: 1 deg)
-  int min_points = 6;                // matched points needed for an answer
-  double max_rms_px = 1.5;           // residual RMS limit after refinement
-  double max_sigma_deg = 0.05;       // sigma_theta limit
+  double tau_m_fraction = 0.1;  // tau_m = fraction * d (Dong: 0.1 d)
+  double tau_alpha_deg = 1.0;   // histogram half-width (Dong: 1 deg)
+  int min_points = 6;           // matched points needed for an answer
+  double max_rms_px = 1.5;      // residual RMS limit after refinement
+  double max_sigma_deg = 0.05;  // sigma_theta limit
   // d_max / d_min limit; <= 0 disables. Dong uses 1.5; 6 is where our detector
   // and estimator stop holding 0.005 deg (bench/eligibility.cpp, bench/README.md).
   double eligibility_ratio = 6.0;
-  double ambiguity_ratio = 0.7;      // second peak / first peak above this -> ambiguous
-  double outlier_px = 3.0;           // matched points farther than this after LM are dropped
+  double ambiguity_ratio = 0.7;  // second peak / first peak above this -> ambiguous
+  double outlier_px = 3.0;       // matched points farther than this after LM are dropped
   // Of the image points inside the predicted board outline, at least this
   // fraction must be matched (a wrong angle leaves real corners unexplained).
   double min_inside_fraction = 0.8;
@@ -53,13 +53,13 @@ struct AngleEstimatorOptions {
 
 struct AngleResult {
   AngleStatus status = AngleStatus::kNoTarget;
-  double theta_rad = 0;    // valid only when status == kOk (also set, for diagnostics, otherwise)
-  double sigma_rad = 0;    // 1-sigma: hypot(sigma_meas_rad, sigma_cal_rad)
+  double theta_rad = 0;  // valid only when status == kOk (also set, for diagnostics, otherwise)
+  double sigma_rad = 0;  // 1-sigma: hypot(sigma_meas_rad, sigma_cal_rad)
   double sigma_meas_rad = 0;  // from this frame's residuals and the refinement's covariance
   double sigma_cal_rad = 0;   // the calibration's own uncertainty propagated to theta
-  int points = 0;          // matched points used in the refinement
-  double rms_px = 0;       // residual RMS of those points
-  double d_ratio = 0;      // d_max / d_min of the matched grid
+  int points = 0;             // matched points used in the refinement
+  double rms_px = 0;          // residual RMS of those points
+  double d_ratio = 0;         // d_max / d_min of the matched grid
   // Matched target id per input point (-1 = unmatched / spurious).
   std::vector<int> match;
   bool ok() const { return status == AngleStatus::kOk; }
@@ -123,8 +123,9 @@ class AngleEstimator {
   std::vector<int> histogramPeaks(const std::vector<Candidate>& cand) const;
   AngleResult hypothesisAtPeak(const std::vector<Candidate>& cand,
                                const std::vector<Eigen::Vector2d>& uv, double theta_peak) const;
-  std::vector<AngleResult> gridShifts(const AngleResult& best, const std::vector<Eigen::Vector2d>& uv,
-                                      bool rematch, double max_misfit_px) const;
+  std::vector<AngleResult> gridShifts(const AngleResult& best,
+                                      const std::vector<Eigen::Vector2d>& uv, bool rematch,
+                                      double max_misfit_px) const;
   // The four grid shifts (+1, -1 column, +1, -1 row): the turn about the axis
   // that best maps the board onto itself shifted, and what is left of the
   // shift after it (px at the board's distance). Properties of the
@@ -136,9 +137,9 @@ class AngleEstimator {
   AxisCalibration calib_;
   AngleEstimatorOptions options_;
   Eigen::Matrix3d R_cw_;
-  std::vector<Eigen::Vector3d> P_w0_;   // target points in world at theta = 0
-  std::vector<double> radius_;          // their distance from the axis
-  double mismatch_z_ = 0;               // normal quantile of 1 - mismatch_p
+  std::vector<Eigen::Vector3d> P_w0_;  // target points in world at theta = 0
+  std::vector<double> radius_;         // their distance from the axis
+  double mismatch_z_ = 0;              // normal quantile of 1 - mismatch_p
   // Calibration-propagated sigma of theta on a grid over the turn (empty if
   // the calibration carries no covariance).
   std::vector<double> sigma_cal_grid_;
@@ -161,7 +162,7 @@ std::vector<int> matchToPrediction(const std::vector<Eigen::Vector2d>& uv,
 // explains them at the calibration's noise and the angle alone does not (a
 // camera moved too far for any angle to fit within outlier_px); otherwise
 // kTooFewPoints.
-AngleResult probeMovedCamera(const AngleEstimator& estimator, const std::vector<Eigen::Vector2d>& uv,
-                             double theta0_rad);
+AngleResult probeMovedCamera(const AngleEstimator& estimator,
+                             const std::vector<Eigen::Vector2d>& uv, double theta0_rad);
 
 }  // namespace gonio::vision

@@ -32,18 +32,18 @@ struct AxisCalibrationOptions {
 struct AxisCalibrationResult {
   bool ok = false;
   std::string error;
-  AxisCalibration calibration;        // camera, target, axis (canonical direction)
-  std::vector<double> theta_rad;      // per input view; view 0 (reference) is 0
+  AxisCalibration calibration;    // camera, target, axis (canonical direction)
+  std::vector<double> theta_rad;  // per input view; view 0 (reference) is 0
   std::vector<double> theta_stddev_rad;
   std::vector<double> view_rms_px;
   double rms_px = 0;
   std::vector<std::string> relabeled;  // views whose corner numbering was corrected, in words
   std::vector<DownweightedObservation> downweighted;
-  std::vector<std::string> warnings;   // poorly constrained, close-call sign, in words
-  AxisDirectionChoice direction;       // the sign rule that oriented the axis (flip: before
-                                       // reverse_direction)
+  std::vector<std::string> warnings;  // poorly constrained, close-call sign, in words
+  AxisDirectionChoice direction;      // the sign rule that oriented the axis (flip: before
+                                      // reverse_direction)
   std::array<double, CameraIntrinsics::kNumParams> intrinsics_stddev{};
-  double angle_range_deg = 0;          // max - min of theta over the views
+  double angle_range_deg = 0;  // max - min of theta over the views
   int iterations = 0;
 };
 

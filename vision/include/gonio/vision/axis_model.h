@@ -104,7 +104,7 @@ inline Eigen::Matrix3d Rz(double theta) {
 //       boundary is the up-left / down-right diagonal.
 enum class AxisDirectionRule { kTowardsCamera, kUpInImage, kRightInImage };
 
-inline constexpr double kAxisOutOfImagePlaneDeg = 20;  // the branch boundary
+inline constexpr double kAxisOutOfImagePlaneDeg = 20;    // the branch boundary
 inline constexpr double kAxisDirectionCloseCallDeg = 3;  // margin for a warning
 
 struct AxisDirectionChoice {

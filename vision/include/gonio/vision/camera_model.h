@@ -27,12 +27,16 @@ struct CameraIntrinsics {
     CameraIntrinsics c;
     c.width = width;
     c.height = height;
-    c.fx = p[0]; c.fy = p[1]; c.cx = p[2]; c.cy = p[3];
+    c.fx = p[0];
+    c.fy = p[1];
+    c.cx = p[2];
+    c.cy = p[3];
     for (int i = 0; i < 5; ++i) c.dist[i] = p[4 + i];
     return c;
   }
   bool hasDistortion() const {
-    for (double d : dist) if (d != 0.0) return true;
+    for (double d : dist)
+      if (d != 0.0) return true;
     return false;
   }
 };
@@ -41,8 +45,11 @@ struct CameraIntrinsics {
 // Templated for Ceres autodiff. `intr` has the 9-value layout above.
 template <typename T>
 inline void distortAndScale(const T* intr, const T& x, const T& y, T* uv) {
-  const T& k1 = intr[4]; const T& k2 = intr[5]; const T& p1 = intr[6];
-  const T& p2 = intr[7]; const T& k3 = intr[8];
+  const T& k1 = intr[4];
+  const T& k2 = intr[5];
+  const T& p1 = intr[6];
+  const T& p2 = intr[7];
+  const T& k3 = intr[8];
   const T r2 = x * x + y * y;
   const T radial = T(1) + r2 * (k1 + r2 * (k2 + r2 * k3));
   const T xd = x * radial + T(2) * p1 * x * y + p2 * (r2 + T(2) * x * x);

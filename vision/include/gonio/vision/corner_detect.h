@@ -37,15 +37,15 @@ struct CornerDetectorOptions {
   // it sizes the validation rings, and on cluttered real scenes (opencv-left photos)
   // 6 px lets ~100 X-like clutter points per frame through, 10 px ~8 (true corners: same).
   double min_spacing_px = 6;
-  double min_contrast = 12;    // grey levels between dark and bright squares
-  int max_corners = 2000;      // bound on the output
+  double min_contrast = 12;  // grey levels between dark and bright squares
+  int max_corners = 2000;    // bound on the output
   // Additions (defaults measured in bench/corner_accuracy.cpp):
   double smoothing_sigma_px = 1.2;  // Gaussian pre-smoothing for response and refinement
   // Largest saddle-fit window half-size h (window (2h+1)^2 px). Each corner gets
   // h = 0.2 x the distance to its nearest neighbouring corner (detected or predicted),
   // at least 0.45 x min_spacing_px, at most this; larger windows average more noise.
   int refine_half_window_px = 5;
-  std::string validate() const;     // empty when valid, otherwise what is wrong
+  std::string validate() const;  // empty when valid, otherwise what is wrong
 };
 
 struct Corner {

@@ -25,7 +25,8 @@ struct FrameMeasurerOptions {
 
 class FrameMeasurer {
  public:
-  explicit FrameMeasurer(const AxisCalibration& calibration, const FrameMeasurerOptions& options = {});
+  explicit FrameMeasurer(const AxisCalibration& calibration,
+                         const FrameMeasurerOptions& options = {});
 
   struct Output {
     AngleResult result;

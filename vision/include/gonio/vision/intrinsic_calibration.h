@@ -23,28 +23,28 @@ struct LabeledView {
 
 struct IntrinsicCalibrationOptions {
   RobustLossOptions loss;
-  bool fix_k3 = false;           // keep k3 at 0 (weakly observed by narrow lenses)
-  bool fix_tangential = false;   // keep p1 = p2 = 0
-  bool fix_distortion = false;   // keep every distortion coefficient at 0
-  int max_iterations = 200;      // per solver stage (least squares, then each robust scale)
+  bool fix_k3 = false;          // keep k3 at 0 (weakly observed by narrow lenses)
+  bool fix_tangential = false;  // keep p1 = p2 = 0
+  bool fix_distortion = false;  // keep every distortion coefficient at 0
+  int max_iterations = 200;     // per solver stage (least squares, then each robust scale)
   // Empty when valid, otherwise what is wrong, in words.
   std::string validate() const;
 };
 
 struct DownweightedObservation {
-  int view = 0;        // index into the input views
-  int id = 0;          // target point id
+  int view = 0;  // index into the input views
+  int id = 0;    // target point id
   double residual_px = 0;
-  double weight = 1;   // robust weight in [0, 1)
+  double weight = 1;  // robust weight in [0, 1)
 };
 
 struct IntrinsicCalibrationResult {
   bool ok = false;
   std::string error;  // why, when !ok
   CameraIntrinsics camera;
-  std::vector<Eigen::Isometry3d> cam_from_target;  // one per input view
-  double rms_px = 0;                                // over all observations
-  std::vector<double> view_rms_px;                  // per input view
+  std::vector<Eigen::Isometry3d> cam_from_target;             // one per input view
+  double rms_px = 0;                                          // over all observations
+  std::vector<double> view_rms_px;                            // per input view
   std::array<double, CameraIntrinsics::kNumParams> stddev{};  // 1-sigma, 0 for fixed ones
   std::vector<DownweightedObservation> downweighted;          // weight < 0.5
   std::vector<std::string> warnings;                          // poorly constrained, in words

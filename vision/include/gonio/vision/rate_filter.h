@@ -19,11 +19,11 @@ namespace gonio::vision {
 struct RateFilterOptions {
   // sqrt(q), rad/s^2/sqrt(Hz): lower = less rate noise, more lag on accelerations.
   double accel_noise_rad_s2 = 0.0175;  // 1 deg/s^2/sqrt(Hz) (bench/README.md: goniod)
-  double reset_gap_s = 1.0;         // no measurement for longer than this: restart from the next one
+  double reset_gap_s = 1.0;  // no measurement for longer than this: restart from the next one
   // An innovation beyond both of these is a jump (tare, a bump of the
   // tripod, a re-lock), not motion: the filter restarts from it.
   double gate_sigmas = 8.0;
-  double jump_rad = 0.035;          // 2 deg
+  double jump_rad = 0.035;  // 2 deg
   // The rate is known (converged()) once this many measurements went in
   // since the (re)start and its 1-sigma is at most max_rate_sigma_rad_s. Two
   // measurements give a rate; the third is the first one checked against a
@@ -44,9 +44,9 @@ class RateFilter {
   // prediction) with 1-sigma `sigma_rad` at time t_s (monotonic seconds).
   void update(double t_s, double theta_rad, double sigma_rad);
   // Estimates at time t_s (predicted forward from the last update).
-  double angle(double t_s) const;  // wrapped to (-pi, pi]
+  double angle(double t_s) const;        // wrapped to (-pi, pi]
   double rate() const { return x_[1]; }  // rad/s; meaningful only when converged()
-  double rateSigma() const;               // rad/s, 1-sigma; infinite before the filter has a rate
+  double rateSigma() const;              // rad/s, 1-sigma; infinite before the filter has a rate
   // The filter predicts (angle(t) is more than the last measurement): two
   // measurements since the (re)start.
   bool initialised() const { return state_ >= 2; }

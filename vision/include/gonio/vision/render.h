@@ -31,16 +31,16 @@ struct Occluder {
 };
 
 struct RenderOptions {
-  double blur_sigma_px = 0.7;      // Gaussian optical blur
-  double noise_sigma_grey = 1.0;   // additive Gaussian noise, grey levels (of 255)
-  double exposure = 1.0;           // multiplies the radiance (0.5 dark, 1.5 bright)
-  double black_grey = 30;          // print black at exposure 1
-  double white_grey = 220;         // print white at exposure 1
-  double background_grey = 110;    // wall behind the board (mean)
+  double blur_sigma_px = 0.7;           // Gaussian optical blur
+  double noise_sigma_grey = 1.0;        // additive Gaussian noise, grey levels (of 255)
+  double exposure = 1.0;                // multiplies the radiance (0.5 dark, 1.5 bright)
+  double black_grey = 30;               // print black at exposure 1
+  double white_grey = 220;              // print white at exposure 1
+  double background_grey = 110;         // wall behind the board (mean)
   double background_texture_grey = 12;  // amplitude of the wall's smooth blotches; 0 = flat
-  double back_grey = 95;           // the board's back side, seen when it faces away
-  double margin_squares = 1.0;     // white paper border around the squares
-  int supersample = 4;             // per axis
+  double back_grey = 95;                // the board's back side, seen when it faces away
+  double margin_squares = 1.0;          // white paper border around the squares
+  int supersample = 4;                  // per axis
   std::vector<Occluder> occluders;
   std::uint64_t seed = 1;
 };

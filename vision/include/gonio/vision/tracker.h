@@ -14,9 +14,9 @@
 namespace gonio::vision {
 
 struct TrackerOptions {
-  double search_fraction = 0.3;   // search radius as a fraction of the smallest predicted spacing
+  double search_fraction = 0.3;  // search radius as a fraction of the smallest predicted spacing
   double min_tracked_fraction = 0.5;  // of the predicted in-image corners that must refine
-  double image_margin_px = 4;     // predicted corners closer to the border are not tracked
+  double image_margin_px = 4;         // predicted corners closer to the border are not tracked
   CornerDetectorOptions detector;
   std::string validate() const;
 };

@@ -33,23 +33,24 @@ inline constexpr std::uint16_t kStatusFaultBits =
     kStatusStale | kStatusUncertain | kStatusDisabled | kStatusCalibrationMismatch;
 
 struct Measurement {
-  int axis = 0;                  // index of the axis in the config (0-based)
-  std::uint64_t sequence = 0;    // camera frame sequence number
-  std::uint32_t counter = 0;     // published-measurement counter (wraps; monotone mod 2^32)
+  int axis = 0;                        // index of the axis in the config (0-based)
+  std::uint64_t sequence = 0;          // camera frame sequence number
+  std::uint32_t counter = 0;           // published-measurement counter (wraps; monotone mod 2^32)
   std::int64_t t_capture_mono_ns = 0;  // CLOCK_MONOTONIC at frame capture
   std::int64_t t_capture_wall_ns = 0;  // CLOCK_REALTIME at frame capture
-  std::int64_t t_arrival_mono_ns = 0;  // CLOCK_MONOTONIC when goniod received the frame from the camera
-  std::int64_t t_result_mono_ns = 0;   // CLOCK_MONOTONIC when the result was ready
-  bool valid = false;            // angle_deg meaningful (== status & kStatusOk)
+  std::int64_t t_arrival_mono_ns =
+      0;  // CLOCK_MONOTONIC when goniod received the frame from the camera
+  std::int64_t t_result_mono_ns = 0;  // CLOCK_MONOTONIC when the result was ready
+  bool valid = false;                 // angle_deg meaningful (== status & kStatusOk)
   // rate_deg_s is a known rate (the rate filter has converged: not at start,
   // after a reload or after a jump). Published only together with valid;
   // otherwise the buses send their "rate invalid" value.
   bool rate_valid = false;
-  double angle_deg = 0;          // tare and direction applied, (-180, 180]
-  double rate_deg_s = 0;         // filtered angular rate (see rate_valid)
-  double sigma_deg = 0;          // 1-sigma of angle_deg
-  std::uint16_t points = 0;      // corners used
-  std::uint16_t status = 0;      // StatusBit mask
+  double angle_deg = 0;      // tare and direction applied, (-180, 180]
+  double rate_deg_s = 0;     // filtered angular rate (see rate_valid)
+  double sigma_deg = 0;      // 1-sigma of angle_deg
+  std::uint16_t points = 0;  // corners used
+  std::uint16_t status = 0;  // StatusBit mask
   // Synthetic cameras only: the true (raw, untared) angle of the frame, for
   // the session log and the benchmarks; NaN otherwise. Never put on a bus.
   double truth_angle_deg = std::numeric_limits<double>::quiet_NaN();

@@ -67,7 +67,7 @@ inline constexpr std::uint64_t kMaxSyntheticImageBytes = 1ull << 30;  // 1 GiB
 inline constexpr int kMaxBufferFrames = 64;
 
 struct CameraConfig {
-  std::string id = "cam0";          // copied into every Frame::camera_id
+  std::string id = "cam0";            // copied into every Frame::camera_id
   std::string backend = "synthetic";  // "folder" | "video" | "synthetic"
   // folder: a folder of PNG/JPEG images (.png, .jpg, .jpeg, any case), played
   // in byte-wise name order; video: a video file cv::VideoCapture can read.

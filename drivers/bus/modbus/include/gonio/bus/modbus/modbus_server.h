@@ -37,9 +37,9 @@ struct ModbusServerConfig {
   // (tests; ModbusServer::boundPort() tells which).
   std::string tcp_address = "127.0.0.1";  // IPv4 address to listen on, 0.0.0.0 = all
   int tcp_port = 1502;
-  int max_clients = 32;             // simultaneous TCP connections
-  int idle_timeout_ms = 60000;      // close a client silent this long; 0 = never
-  int request_timeout_ms = 1000;    // close a client that leaves a request half sent this long
+  int max_clients = 32;           // simultaneous TCP connections
+  int idle_timeout_ms = 60000;    // close a client silent this long; 0 = never
+  int request_timeout_ms = 1000;  // close a client that leaves a request half sent this long
 
   // RTU. Modbus' own default line is 19200 baud 8E1.
   std::string rtu_device = "/dev/ttyUSB0";
@@ -48,7 +48,7 @@ struct ModbusServerConfig {
   int rtu_data_bits = 8;
   int rtu_stop_bits = 1;
 
-  int unit_id = 1;  // RTU slave address (1..247); TCP answers every unit id
+  int unit_id = 1;                  // RTU slave address (1..247); TCP answers every unit id
   std::string word_order = "ABCD";  // "ABCD" (high word first) or "CDAB"
   int num_axes = 1;                 // axis blocks served (1..16)
   // A measurement older than this (from capture) reads as stale, not ok.
@@ -61,16 +61,16 @@ struct ModbusServerConfig {
 
 struct ModbusServerStats {
   std::uint64_t connections_accepted = 0;
-  std::uint64_t connections_refused = 0;   // over max_clients
-  std::uint64_t clients_dropped = 0;       // malformed header, half request, unread answers
+  std::uint64_t connections_refused = 0;  // over max_clients
+  std::uint64_t clients_dropped = 0;      // malformed header, half request, unread answers
   std::uint64_t clients_idle_closed = 0;
-  std::uint64_t requests = 0;              // answered (normally or with an exception)
+  std::uint64_t requests = 0;  // answered (normally or with an exception)
   std::uint64_t exceptions = 0;
-  std::uint64_t rtu_frame_errors = 0;      // CRC errors, timeouts inside a frame
-  std::uint64_t commands = 0;              // queued for the daemon
+  std::uint64_t rtu_frame_errors = 0;       // CRC errors, timeouts inside a frame
+  std::uint64_t commands = 0;               // queued for the daemon
   std::uint64_t commands_refused_busy = 0;  // queue full: exception 6 to the client
-  std::uint64_t updates_ignored = 0;       // update() for an axis beyond num_axes
-  int clients = 0;                         // TCP connections open now
+  std::uint64_t updates_ignored = 0;        // update() for an axis beyond num_axes
+  int clients = 0;                          // TCP connections open now
 };
 
 class ModbusServer {

@@ -26,32 +26,32 @@ enum class WordOrder {
 
 // Register offsets inside an axis block; the comment gives registers and type.
 namespace reg {
-inline constexpr int kStride = 64;           // registers per axis block
-inline constexpr int kAngleF32 = 0;          // 2, float32, deg
-inline constexpr int kAngleMilliI32 = 2;     // 2, int32, 0.001 deg (INT32_MIN: no value)
-inline constexpr int kRateF32 = 4;           // 2, float32, deg/s (NaN unless kRateValid)
-inline constexpr int kSigmaF32 = 6;          // 2, float32, deg
-inline constexpr int kStatus = 8;            // 1, u16, StatusBit mask (stale added at read time)
-inline constexpr int kPoints = 9;            // 1, u16, corners used
-inline constexpr int kCounterU32 = 10;       // 2, u32, published-measurement counter
-inline constexpr int kSequenceU64 = 12;      // 4, u64, camera frame sequence
-inline constexpr int kAgeMsU32 = 16;         // 2, u32, ms since capture, at read time
-inline constexpr int kStale = 18;            // 1, u16, 1 = do not trust the angle
-inline constexpr int kValid = 19;            // 1, u16, 1 = angle valid and fresh (status ok)
+inline constexpr int kStride = 64;            // registers per axis block
+inline constexpr int kAngleF32 = 0;           // 2, float32, deg
+inline constexpr int kAngleMilliI32 = 2;      // 2, int32, 0.001 deg (INT32_MIN: no value)
+inline constexpr int kRateF32 = 4;            // 2, float32, deg/s (NaN unless kRateValid)
+inline constexpr int kSigmaF32 = 6;           // 2, float32, deg
+inline constexpr int kStatus = 8;             // 1, u16, StatusBit mask (stale added at read time)
+inline constexpr int kPoints = 9;             // 1, u16, corners used
+inline constexpr int kCounterU32 = 10;        // 2, u32, published-measurement counter
+inline constexpr int kSequenceU64 = 12;       // 4, u64, camera frame sequence
+inline constexpr int kAgeMsU32 = 16;          // 2, u32, ms since capture, at read time
+inline constexpr int kStale = 18;             // 1, u16, 1 = do not trust the angle
+inline constexpr int kValid = 19;             // 1, u16, 1 = angle valid and fresh (status ok)
 inline constexpr int kCaptureWallUsU64 = 20;  // 4, u64, capture CLOCK_REALTIME, us since 1970
-inline constexpr int kAxis = 24;             // 1, u16, axis index (= block number)
-inline constexpr int kStaleTimeoutMs = 25;   // 1, u16, the server's stale timeout
+inline constexpr int kAxis = 24;              // 1, u16, axis index (= block number)
+inline constexpr int kStaleTimeoutMs = 25;    // 1, u16, the server's stale timeout
 inline constexpr int kCommandsAccepted = 26;  // 1, u16, accepted writes to this block (wraps)
-inline constexpr int kRateValid = 27;        // 1, u16, 1 = rate known and the angle ok
+inline constexpr int kRateValid = 27;         // 1, u16, 1 = rate known and the angle ok
 // 28..31 reserved (read 0)
-inline constexpr int kTareCommand = 32;      // 1, u16, write 1 = zero here (reads 0)
-inline constexpr int kDirection = 33;        // 1, int16, +1 / -1
-inline constexpr int kTareOffsetF32 = 34;    // 2, float32, deg: the zero offset in effect
-inline constexpr int kEnable = 36;           // 1, u16, 1 = measure, 0 = disabled
-inline constexpr int kUsed = 37;             // registers in use; kUsed..kStride-1 read 0
+inline constexpr int kTareCommand = 32;    // 1, u16, write 1 = zero here (reads 0)
+inline constexpr int kDirection = 33;      // 1, int16, +1 / -1
+inline constexpr int kTareOffsetF32 = 34;  // 2, float32, deg: the zero offset in effect
+inline constexpr int kEnable = 36;         // 1, u16, 1 = measure, 0 = disabled
+inline constexpr int kUsed = 37;           // registers in use; kUsed..kStride-1 read 0
 }  // namespace reg
 
-inline constexpr std::uint32_t kAgeNever = 0xFFFFFFFFu;  // age before any measurement
+inline constexpr std::uint32_t kAgeNever = 0xFFFFFFFFu;   // age before any measurement
 inline constexpr std::int32_t kNoMilliAngle = INT32_MIN;  // int32 angle of a NaN angle
 
 // Settings of one axis as the daemon has them in effect (reflected in the
@@ -65,10 +65,10 @@ struct AxisSettings {
 // What the client asked for by writing holding registers; the daemon applies
 // it and may report the result with ModbusServer::setAxisSettings().
 enum class CommandKind {
-  kTare,            // zero here: the current angle becomes 0
-  kSetTareOffset,   // value = offset, deg
-  kSetDirection,    // value = +1 or -1
-  kSetEnabled,      // value = 1 or 0
+  kTare,           // zero here: the current angle becomes 0
+  kSetTareOffset,  // value = offset, deg
+  kSetDirection,   // value = +1 or -1
+  kSetEnabled,     // value = 1 or 0
 };
 
 struct ModbusCommand {

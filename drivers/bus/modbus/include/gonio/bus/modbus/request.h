@@ -27,8 +27,8 @@ inline constexpr int kExIllegalValue = 0x03;
 inline constexpr int kExServerBusy = 0x06;
 
 struct PduCheck {
-  int exception = 0;       // 0: answer normally; else the exception code to send
-  bool reads = false;      // the answer needs a fresh register image
+  int exception = 0;                    // 0: answer normally; else the exception code to send
+  bool reads = false;                   // the answer needs a fresh register image
   std::vector<ModbusCommand> commands;  // decoded writes (empty unless exception == 0)
 };
 
