@@ -17,6 +17,12 @@ option(GONIO_SANITIZE "Build with address and undefined-behaviour sanitizers" OF
 option(GONIO_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# GCC 12's -Wrestrict fires inside libstdc++'s char_traits when std::string
+# concatenations are inlined at -O3 (GCC bug 105329, a false positive in a
+# system header), on nearly every file that builds a message.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 if(GONIO_WERROR)
   add_compile_options(-Werror)
 endif()

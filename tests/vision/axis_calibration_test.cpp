@@ -216,7 +216,9 @@ TEST(AxisDirectionRule, OutOfTheImagePlanePointsTowardsTheCamera) {
       const AxisDirectionChoice towards = chooseAxisDirection(unitFromAngles(-e, p));
       EXPECT_EQ(towards.rule, AxisDirectionRule::kTowardsCamera);
       EXPECT_FALSE(towards.flip) << e << " " << p;
-      if (e >= 24) EXPECT_TRUE(towards.close_call.empty()) << towards.close_call;
+      if (e >= 24) {
+        EXPECT_TRUE(towards.close_call.empty()) << towards.close_call;
+      }
     }
 }
 
