@@ -9,14 +9,9 @@
 #include <systemd/sd-daemon.h>
 #include <time.h>
 #include <unistd.h>
-#include <yaml-cpp/yaml.h>
 
-#include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <map>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -26,13 +21,15 @@
 #include "gonio/camera/factory.h"
 #include "gonio/daemon/axis_runner.h"
 #include "gonio/daemon/clock.h"
+#include "gonio/daemon/command_dispatch.h"
+#include "gonio/daemon/session_log.h"
+#include "gonio/daemon/staleness.h"
+#include "gonio/daemon/state_store.h"
 #include "gonio/io/atomic_file.h"
 #include "gonio/io/calibration_file.h"
 
 namespace gonio::daemon {
 namespace {
-
-namespace fs = std::filesystem;
 
 void logLine(const std::string& s) {
   std::fprintf(stderr, "goniod: %s\n", s.c_str());
@@ -61,69 +58,44 @@ io::Result<std::shared_ptr<const vision::AxisCalibration>> loadCalibration(const
   return std::shared_ptr<const vision::AxisCalibration>(std::move(c));
 }
 
-struct AxisSettingsState {
-  double tare_deg = 0;
-  int direction = 1;
-  bool enabled = true;
-};
-
-std::string statePath(const DaemonConfig& cfg, const AxisConfig& a) {
-  return (fs::path(cfg.state_dir) / (a.name + ".state.yaml")).string();
-}
-
-AxisSettingsState loadState(const DaemonConfig& cfg, const AxisConfig& a) {
-  AxisSettingsState s;
-  s.direction = a.direction;
-  const std::string p = statePath(cfg, a);
-  if (!fs::exists(p)) return s;
-  try {
-    const YAML::Node n = YAML::LoadFile(p);
-    s.tare_deg = n["tare_deg"].as<double>(0.0);
-    s.direction = n["direction"].as<int>(a.direction) >= 0 ? 1 : -1;
-    s.enabled = n["enabled"].as<bool>(true);
-  } catch (const YAML::Exception& e) {
-    logLine(p + ": unreadable state (" + e.msg + "); using tare 0, direction " +
-            std::to_string(a.direction));
-  }
-  return s;
-}
-
-void saveState(const DaemonConfig& cfg, const AxisConfig& a, const AxisSettingsState& s) {
-  std::error_code ec;
-  fs::create_directories(cfg.state_dir, ec);
-  std::ostringstream o;
-  o.precision(12);
-  o << "# goniod axis state: written by goniod, survives restarts\n"
-    << "tare_deg: " << s.tare_deg << "\ndirection: " << s.direction
-    << "\nenabled: " << (s.enabled ? "true" : "false") << "\n";
-  if (auto st = io::writeFileAtomically(statePath(cfg, a), o.str()); !st) logLine(st.error());
-}
-
 class Daemon {
  public:
-  explicit Daemon(const DaemonConfig& cfg) : cfg_(cfg) {}
+  explicit Daemon(const DaemonConfig& cfg);
   int run();
 
  private:
+  // setup(), stage by stage; each logs why it failed.
   bool setup();
+  bool openEventDescriptors();
+  bool openCan();
+  bool openModbus();
+  bool openSessionLog();
+  bool makeAxes();
+  void startAxes();
+
   void onMeasurement(const bus::Measurement& m);  // measure threads
   void drain();                                   // event loop
+  void noteMeasurement(bus::Measurement* m);
   void publish(const bus::Measurement& m);
   void tick();
+  void checkStale(size_t axis, std::int64_t now);
+  void feedWatchdog(std::int64_t now);
   void reload();
-  void applyTare(int axis, std::optional<double> reference_deg, std::optional<double> offset_deg,
-                 std::optional<int> direction, std::optional<bool> enabled);
+  AxisState loadState(const AxisConfig& a) const;
+  void applyState(int axis, const AxisState& s);
+  void execute(const Command& c);
   void handleCanCommands();
   void handleModbusCommands();
   std::string statusText() const;
 
   const DaemonConfig& cfg_;
+  StateStore store_;
+  CommandDispatcher dispatcher_;
   std::vector<std::unique_ptr<AxisRunner>> axes_;
-  std::vector<AxisSettingsState> settings_;
   std::unique_ptr<bus::can::CanEncoder> encoder_;
   std::unique_ptr<bus::can::CanTransport> can_;
   std::unique_ptr<bus::modbus::ModbusServer> modbus_;
-  std::FILE* session_ = nullptr;
+  std::unique_ptr<SessionLog> session_;
 
   int event_fd_ = -1, timer_fd_ = -1, signal_fd_ = -1;
   std::mutex mu_;                         // guards pending_
@@ -132,12 +104,10 @@ class Daemon {
   std::uint64_t pending_dropped_ = 0;
 
   struct AxisLive {
-    bus::Measurement last;             // last published
-    std::int64_t last_fresh_mono = 0;  // capture time of the last valid measurement
-    std::int64_t last_any_mono = 0;    // result time of the last measurement of any status
-    std::int64_t last_stale_pub = 0;
+    explicit AxisLive(std::int64_t stale_timeout_ns) : staleness(stale_timeout_ns) {}
+    bus::Measurement last;  // last published
+    StalenessTracker staleness;
     std::int64_t last_periodic_pub = 0;
-    bool stale = false;
     bool mismatch_alarm = false;  // CalibrationMismatch bit of the last measurement
   };
   std::vector<AxisLive> live_;
@@ -146,7 +116,29 @@ class Daemon {
   std::int64_t watchdog_usec_ = 0, last_watchdog_ = 0, last_status_ = 0;
 };
 
+std::vector<std::string> axisNames(const DaemonConfig& cfg) {
+  std::vector<std::string> names;
+  for (const AxisConfig& a : cfg.axes) names.push_back(a.name);
+  return names;
+}
+
+Daemon::Daemon(const DaemonConfig& cfg)
+    : cfg_(cfg), store_(cfg.state_dir), dispatcher_(axisNames(cfg), [this](int axis) {
+        return axes_[static_cast<size_t>(axis)]->lastRawAngleDeg();
+      }) {}
+
 bool Daemon::setup() {
+  if (!openEventDescriptors() || !openCan() || !openModbus() || !openSessionLog() || !makeAxes())
+    return false;
+  startAxes();
+  std::uint64_t usec = 0;
+  if (sd_watchdog_enabled(0, &usec) > 0) watchdog_usec_ = static_cast<std::int64_t>(usec);
+  return true;
+}
+
+// The loop's wake-ups: measurements (eventfd), the 10 ms tick (timerfd) and
+// signals (signalfd, blocked before any thread starts so all inherit it).
+bool Daemon::openEventDescriptors() {
   event_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   timer_fd_ = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
   sigset_t mask;
@@ -154,7 +146,7 @@ bool Daemon::setup() {
   sigaddset(&mask, SIGHUP);
   sigaddset(&mask, SIGTERM);
   sigaddset(&mask, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &mask, nullptr);  // before any thread starts: all inherit it
+  pthread_sigmask(SIG_BLOCK, &mask, nullptr);
   signal(SIGPIPE, SIG_IGN);
   signal_fd_ = signalfd(-1, &mask, SFD_NONBLOCK | SFD_CLOEXEC);
   if (event_fd_ < 0 || timer_fd_ < 0 || signal_fd_ < 0) {
@@ -165,48 +157,51 @@ bool Daemon::setup() {
   its.it_interval.tv_nsec = 10'000'000;  // 10 ms: staleness within 100 ms needs a fine tick
   its.it_value.tv_nsec = 10'000'000;
   timerfd_settime(timer_fd_, 0, &its, nullptr);
+  return true;
+}
 
-  if (cfg_.can.enabled) {
-    encoder_ = std::make_unique<bus::can::CanEncoder>(cfg_.can.encoder);
-    std::string why;
-    if (cfg_.can.transport == "log") {
-      bus::can::CandumpLogConfig lc;
-      lc.path = cfg_.can.log_path;
-      lc.interface = cfg_.can.interface;
-      can_ = bus::can::CandumpLogWriter::open(lc, &why);
-    } else {
-      bus::can::SocketCanConfig sc;
-      sc.interface = cfg_.can.interface;
-      if (cfg_.can.encoder.commands_enabled) sc.rx_ids = encoder_->commandIds();
-      sc.rx_extended = cfg_.can.encoder.extended_ids;
-      can_ = bus::can::SocketCanTransport::open(sc, &why);
-    }
-    if (!can_) {
-      logLine("CAN: " + why);
-      return false;
-    }
+bool Daemon::openCan() {
+  if (!cfg_.can.enabled) return true;
+  encoder_ = std::make_unique<bus::can::CanEncoder>(cfg_.can.encoder);
+  std::string why;
+  if (cfg_.can.transport == "log") {
+    bus::can::CandumpLogConfig lc;
+    lc.path = cfg_.can.log_path;
+    lc.interface = cfg_.can.interface;
+    can_ = bus::can::CandumpLogWriter::open(lc, &why);
+  } else {
+    bus::can::SocketCanConfig sc;
+    sc.interface = cfg_.can.interface;
+    if (cfg_.can.encoder.commands_enabled) sc.rx_ids = encoder_->commandIds();
+    sc.rx_extended = cfg_.can.encoder.extended_ids;
+    can_ = bus::can::SocketCanTransport::open(sc, &why);
   }
-  if (cfg_.modbus.enabled) {
-    modbus_ = std::make_unique<bus::modbus::ModbusServer>(cfg_.modbus.server);
-    if (!modbus_->start()) {
-      logLine("Modbus: " + modbus_->error());
-      return false;
-    }
-  }
-  if (!cfg_.session_log.empty()) {
-    const bool fresh = !fs::exists(cfg_.session_log);
-    session_ = std::fopen(cfg_.session_log.c_str(), "a");
-    if (!session_) {
-      logLine(cfg_.session_log + ": cannot open the session log: " + std::strerror(errno));
-      return false;
-    }
-    if (fresh)
-      std::fprintf(session_,
-                   "axis,counter,sequence,t_capture_wall_ns,t_capture_mono_ns,t_arrival_mono_ns,t_"
-                   "result_mono_ns,t_published_mono_ns,valid,angle_deg,rate_deg_s,sigma_deg,points,"
-                   "status,truth_angle_deg,rate_valid\n");
-  }
+  if (!can_) logLine("CAN: " + why);
+  return can_ != nullptr;
+}
 
+bool Daemon::openModbus() {
+  if (!cfg_.modbus.enabled) return true;
+  modbus_ = std::make_unique<bus::modbus::ModbusServer>(cfg_.modbus.server);
+  if (modbus_->start()) return true;
+  logLine("Modbus: " + modbus_->error());
+  return false;
+}
+
+bool Daemon::openSessionLog() {
+  if (cfg_.session_log.empty()) return true;
+  auto log = SessionLog::open(cfg_.session_log);
+  if (!log) {
+    logLine(log.error());
+    return false;
+  }
+  session_ = std::move(log.value());
+  return true;
+}
+
+// One runner per axis, with its calibration (an axis without a valid one
+// runs and reports CalibrationMissing until SIGHUP loads one) and its state.
+bool Daemon::makeAxes() {
   for (size_t i = 0; i < cfg_.axes.size(); ++i) {
     const AxisConfig& a = cfg_.axes[i];
     std::string why;
@@ -215,36 +210,31 @@ bool Daemon::setup() {
       logLine("axis " + a.name + ": camera: " + why);
       return false;
     }
-    auto runner =
+    axes_.push_back(
         std::make_unique<AxisRunner>(static_cast<int>(i), a, std::move(cam),
-                                     [this](const bus::Measurement& m) { onMeasurement(m); });
+                                     [this](const bus::Measurement& m) { onMeasurement(m); }));
     auto calib = loadCalibration(a);
     if (calib)
-      runner->setCalibration(calib.value());
+      axes_.back()->setCalibration(calib.value());
     else
       logLine("axis " + a.name + ": " + calib.error() +
               "; no angle until a valid calibration is loaded (SIGHUP)");
-    settings_.push_back(loadState(cfg_, a));
-    runner->setTare(settings_.back().tare_deg, settings_.back().direction);
-    runner->setEnabled(settings_.back().enabled);
-    if (modbus_)
-      modbus_->setAxisSettings(
-          static_cast<int>(i),
-          {settings_.back().tare_deg, settings_.back().direction, settings_.back().enabled});
-    axes_.push_back(std::move(runner));
+    applyState(static_cast<int>(i), loadState(a));
   }
-  live_.resize(axes_.size());
+  return true;
+}
+
+void Daemon::startAxes() {
+  const std::int64_t stale_ns = std::int64_t{cfg_.stale_timeout_ms} * 1'000'000;
+  live_.assign(axes_.size(), AxisLive(stale_ns));
   last_heartbeat_.assign(axes_.size(), 0);
   const std::int64_t now = monoNs();
-  for (auto& l : live_) l.last_fresh_mono = now, l.last_any_mono = now;
+  for (auto& l : live_) l.staleness.start(now);
   for (auto& r : axes_) {
     std::string why;
     if (!r->start(&why))
       logLine("axis " + r->config().name + ": camera: " + why + " (camera fault)");
   }
-  std::uint64_t usec = 0;
-  if (sd_watchdog_enabled(0, &usec) > 0) watchdog_usec_ = static_cast<std::int64_t>(usec);
-  return true;
 }
 
 void Daemon::onMeasurement(const bus::Measurement& m) {
@@ -267,16 +257,8 @@ void Daemon::publish(const bus::Measurement& m) {
   if (can_ && encoder_ && !periodic)
     for (const auto& fr : encoder_->encode(m)) can_->write(fr);
   if (modbus_) modbus_->update(m);
-  if (session_) {
-    // t_published: after the CAN write and the Modbus update (latency benchmarks).
-    std::fprintf(
-        session_, "%d,%u,%llu,%lld,%lld,%lld,%lld,%lld,%d,%.6f,%.6f,%.6f,%u,%u,%.6f,%d\n", m.axis,
-        m.counter, static_cast<unsigned long long>(m.sequence),
-        static_cast<long long>(m.t_capture_wall_ns), static_cast<long long>(m.t_capture_mono_ns),
-        static_cast<long long>(m.t_arrival_mono_ns), static_cast<long long>(m.t_result_mono_ns),
-        static_cast<long long>(monoNs()), m.valid ? 1 : 0, m.angle_deg, m.rate_deg_s, m.sigma_deg,
-        m.points, m.status, m.truth_angle_deg, m.rate_valid ? 1 : 0);
-  }
+  // t_published: after the CAN write and the Modbus update (latency benchmarks).
+  if (session_) session_->write(m, monoNs());
 }
 
 void Daemon::drain() {
@@ -288,26 +270,7 @@ void Daemon::drain() {
     batch.swap(pending_);
   }
   for (bus::Measurement& m : batch) {
-    AxisLive& l = live_[m.axis];
-    l.last_any_mono = m.t_result_mono_ns;
-    if (m.valid) {
-      l.last_fresh_mono = m.t_capture_mono_ns;
-      if (l.stale) logLine("axis " + axes_[m.axis]->config().name + ": measuring again");
-      l.stale = false;
-    }
-    const bool alarm = (m.status & bus::kStatusCalibrationMismatch) != 0;
-    if (alarm != l.mismatch_alarm)
-      logLine(
-          "axis " + axes_[m.axis]->config().name +
-          (alarm ? ": ALARM: the calibration no longer fits the images (camera moved, zoomed or "
-                   "rolled since calibration?); no angle until it fits again or a new calibration "
-                   "is loaded"
-                 : ": the calibration fits the images again; alarm cleared"));
-    l.mismatch_alarm = alarm;
-    // A camera fault rides on every message of that axis until it clears.
-    const CameraState cs = axes_[m.axis]->cameraState();
-    if (cs == CameraState::kFailed || cs == CameraState::kEnded)
-      m.status |= bus::kStatusCameraFault;
+    noteMeasurement(&m);
     publish(m);
   }
   if (!ready_sent_) {
@@ -321,59 +284,70 @@ void Daemon::drain() {
   }
 }
 
+// Freshness, the mismatch alarm's edges (logged) and the camera fault bit.
+void Daemon::noteMeasurement(bus::Measurement* m) {
+  AxisLive& l = live_[m->axis];
+  const std::string& name = axes_[m->axis]->config().name;
+  if (l.staleness.onMeasurement(m->valid, m->t_capture_mono_ns))
+    logLine("axis " + name + ": measuring again");
+  const bool alarm = (m->status & bus::kStatusCalibrationMismatch) != 0;
+  if (alarm != l.mismatch_alarm)
+    logLine("axis " + name +
+            (alarm ? ": ALARM: the calibration no longer fits the images (camera moved, zoomed or "
+                     "rolled since calibration?); no angle until it fits again or a new "
+                     "calibration is loaded"
+                   : ": the calibration fits the images again; alarm cleared"));
+  l.mismatch_alarm = alarm;
+  // A camera fault rides on every message of that axis until it clears.
+  const CameraState cs = axes_[m->axis]->cameraState();
+  if (cs == CameraState::kFailed || cs == CameraState::kEnded) m->status |= bus::kStatusCameraFault;
+}
+
 void Daemon::tick() {
   std::uint64_t n;
   (void)!read(timer_fd_, &n, sizeof n);
   const std::int64_t now = monoNs();
-  const std::int64_t stale_ns = std::int64_t{cfg_.stale_timeout_ms} * 1'000'000;
   for (size_t i = 0; i < axes_.size(); ++i) {
-    AxisLive& l = live_[i];
-    // Stale: no fresh (valid) measurement within the timeout. Say so at once
-    // and then every 50 ms, so no bus keeps showing an old angle as ok.
-    if (now - l.last_fresh_mono > stale_ns) {
-      if (!l.stale || now - l.last_stale_pub > 50'000'000) {
-        if (!l.stale)
-          logLine("axis " + axes_[i]->config().name + ": stale (" +
-                  cameraStateName(axes_[i]->cameraState()) + ")");
-        l.stale = true;
-        l.last_stale_pub = now;
-        bus::Measurement m;
-        m.axis = static_cast<int>(i);
-        m.sequence = l.last.sequence;
-        m.counter = l.last.counter;
-        m.t_capture_mono_ns = l.last.t_capture_mono_ns;
-        m.t_capture_wall_ns = l.last.t_capture_wall_ns;
-        m.t_result_mono_ns = now;
-        m.status = bus::kStatusStale | (l.last.status & ~bus::kStatusOk);
-        const CameraState cs = axes_[i]->cameraState();
-        if (cs != CameraState::kStreaming) m.status |= bus::kStatusCameraFault;
-        if (!axes_[i]->hasCalibration()) m.status |= bus::kStatusCalibrationMissing;
-        publish(m);
-      }
-    }
+    checkStale(i, now);
     // Fixed-period CAN publishing of the latest measurement.
+    AxisLive& l = live_[i];
     if (can_ && encoder_ && cfg_.can.encoder.publish_period_ms > 0 &&
         now - l.last_periodic_pub >= std::int64_t{cfg_.can.encoder.publish_period_ms} * 1'000'000) {
       l.last_periodic_pub = now;
       for (const auto& fr : encoder_->encode(l.last)) can_->write(fr);
     }
   }
-  // Watchdog: only while every measure thread makes progress (its loop wakes
-  // at least every 100 ms even without frames) and this loop runs.
-  if (watchdog_usec_ > 0 && (now - last_watchdog_) / 1000 >= watchdog_usec_ / 2) {
-    bool progress = true;
-    for (size_t i = 0; i < axes_.size(); ++i) {
-      const std::uint64_t hb = axes_[i]->stats().heartbeat;
-      if (hb == last_heartbeat_[i]) progress = false;
-      last_heartbeat_[i] = hb;
-    }
-    if (progress) sd_notify(0, "WATCHDOG=1");
-    last_watchdog_ = now;
-  }
+  feedWatchdog(now);
   if (now - last_status_ > 1'000'000'000) {
     last_status_ = now;
     sd_notify(0, ("STATUS=" + statusText()).c_str());
   }
+}
+
+void Daemon::checkStale(size_t axis, std::int64_t now) {
+  AxisLive& l = live_[axis];
+  const AxisRunner& r = *axes_[axis];
+  const auto verdict = l.staleness.check(now);
+  if (verdict == StalenessTracker::Verdict::kFresh || verdict == StalenessTracker::Verdict::kQuiet)
+    return;
+  if (verdict == StalenessTracker::Verdict::kBecameStale)
+    logLine("axis " + r.config().name + ": stale (" + cameraStateName(r.cameraState()) + ")");
+  publish(staleMeasurement(l.last, static_cast<int>(axis), now,
+                           r.cameraState() == CameraState::kStreaming, r.hasCalibration()));
+}
+
+// Watchdog: only while every measure thread makes progress (its loop wakes
+// at least every 100 ms even without frames) and this loop runs.
+void Daemon::feedWatchdog(std::int64_t now) {
+  if (watchdog_usec_ <= 0 || (now - last_watchdog_) / 1000 < watchdog_usec_ / 2) return;
+  bool progress = true;
+  for (size_t i = 0; i < axes_.size(); ++i) {
+    const std::uint64_t hb = axes_[i]->stats().heartbeat;
+    if (hb == last_heartbeat_[i]) progress = false;
+    last_heartbeat_[i] = hb;
+  }
+  if (progress) sd_notify(0, "WATCHDOG=1");
+  last_watchdog_ = now;
 }
 
 std::string Daemon::statusText() const {
@@ -384,7 +358,7 @@ std::string Daemon::statusText() const {
     const auto& l = live_[i];
     if (i) o << "; ";
     o << axes_[i]->config().name << ": ";
-    if (l.stale)
+    if (l.staleness.stale())
       o << "stale (" << cameraStateName(axes_[i]->cameraState()) << ")";
     else if (l.last.valid)
       o << l.last.angle_deg << " deg";
@@ -407,84 +381,56 @@ void Daemon::reload() {
       logLine("axis " + a.name + ": reload refused: " + calib.error() +
               (axes_[i]->hasCalibration() ? "; the last good calibration stays in use" : ""));
     }
-    settings_[i] = loadState(cfg_, a);
-    axes_[i]->setTare(settings_[i].tare_deg, settings_[i].direction);
-    axes_[i]->setEnabled(settings_[i].enabled);
+    applyState(static_cast<int>(i), loadState(a));
   }
   sd_notify(0, ("READY=1\nSTATUS=" + statusText()).c_str());
 }
 
-void Daemon::applyTare(int axis, std::optional<double> reference_deg,
-                       std::optional<double> offset_deg, std::optional<int> direction,
-                       std::optional<bool> enabled) {
-  if (axis < 0 || axis >= static_cast<int>(axes_.size())) return;
-  AxisSettingsState& s = settings_[axis];
-  if (direction) s.direction = *direction >= 0 ? 1 : -1;
-  if (offset_deg) s.tare_deg = *offset_deg;
-  if (reference_deg) {
-    const double raw = axes_[axis]->lastRawAngleDeg();
-    if (!std::isfinite(raw)) {
-      logLine("axis " + axes_[axis]->config().name + ": tare refused: no angle measured yet");
-      return;
-    }
-    // output = direction * (raw - tare) = reference  =>  tare = raw - reference / direction
-    s.tare_deg = raw - *reference_deg * s.direction;
-  }
-  if (enabled) s.enabled = *enabled;
-  axes_[axis]->setTare(s.tare_deg, s.direction);
-  axes_[axis]->setEnabled(s.enabled);
-  saveState(cfg_, axes_[axis]->config(), s);
+// A state file that cannot be trusted is not half-applied: the defaults are.
+AxisState Daemon::loadState(const AxisConfig& a) const {
+  auto s = store_.load(a.name, a.direction);
+  if (s) return s.value();
+  logLine(s.error() + "; state file refused: using tare 0, direction " +
+          std::to_string(a.direction) + ", enabled");
+  AxisState defaults;
+  defaults.direction = a.direction;
+  return defaults;
+}
+
+// The state in effect everywhere: dispatcher, runner and Modbus registers.
+void Daemon::applyState(int axis, const AxisState& s) {
+  dispatcher_.setState(axis, s);
+  axes_[static_cast<size_t>(axis)]->setTare(s.tare_deg, s.direction);
+  axes_[static_cast<size_t>(axis)]->setEnabled(s.enabled);
   if (modbus_) modbus_->setAxisSettings(axis, {s.tare_deg, s.direction, s.enabled});
-  logLine("axis " + axes_[axis]->config().name + ": tare " + std::to_string(s.tare_deg) +
-          " deg, direction " + std::to_string(s.direction) + (s.enabled ? "" : ", disabled"));
+}
+
+void Daemon::execute(const Command& c) {
+  auto r = dispatcher_.dispatch(c);
+  if (!r) {
+    logLine(r.error());
+    return;
+  }
+  applyState(r->axis, r->state);
+  if (auto st = store_.save(axes_[static_cast<size_t>(r->axis)]->config().name, r->state); !st)
+    logLine(st.error());
+  logLine(r->reply);
 }
 
 void Daemon::handleCanCommands() {
   for (int k = 0; k < 64 && can_; ++k) {  // bounded per wake-up
     auto rx = can_->receive();
     if (!rx) break;
-    auto cmd = encoder_->decodeCommand(rx->frame);
-    if (!cmd) continue;
-    using Code = bus::can::CanCommand::Code;
-    switch (cmd->code) {
-      case Code::kTare:
-        applyTare(cmd->axis, cmd->reference_deg, {}, {}, {});
-        break;
-      case Code::kClearTare:
-        applyTare(cmd->axis, {}, 0.0, {}, {});
-        break;
-      case Code::kEnable:
-        applyTare(cmd->axis, {}, {}, {}, true);
-        break;
-      case Code::kDisable:
-        applyTare(cmd->axis, {}, {}, {}, false);
-        break;
-    }
+    if (auto frame = encoder_->decodeCommand(rx->frame))
+      if (auto cmd = commandFromCan(*frame)) execute(*cmd);
   }
 }
 
 void Daemon::handleModbusCommands() {
   std::uint64_t n;
   (void)!read(modbus_->commandFd(), &n, sizeof n);
-  using K = bus::modbus::CommandKind;
-  for (const auto& c : modbus_->takeCommands()) {
-    switch (c.kind) {
-      case K::kTare:
-        applyTare(c.axis, 0.0, {}, {}, {});
-        break;
-      case K::kSetTareOffset:
-        applyTare(c.axis, {}, c.value, {}, {});
-        break;
-      case K::kSetDirection:
-        applyTare(c.axis, {}, {}, static_cast<int>(c.value), {});
-        break;
-      case K::kSetEnabled:
-        applyTare(c.axis, {}, {}, {}, c.value != 0);
-        break;
-      default:
-        break;
-    }
-  }
+  for (const auto& c : modbus_->takeCommands())
+    if (auto cmd = commandFromModbus(c)) execute(*cmd);
 }
 
 int Daemon::run() {
@@ -526,7 +472,7 @@ int Daemon::run() {
   for (auto& a : axes_) a->stop();
   drain();
   if (modbus_) modbus_->stop();
-  if (session_) std::fclose(session_);
+  session_.reset();
   logLine("stopped");
   return 0;
 }

@@ -14,3 +14,13 @@ add_test(NAME daemon_goniod_socketcan_vm
 set_tests_properties(daemon_goniod_socketcan_vm PROPERTIES
   ENVIRONMENT "GONIO_SOURCE_DIR=${PROJECT_SOURCE_DIR};GONIO_BINARY_DIR=${PROJECT_BINARY_DIR};GONIO_RUN_IN_VM=${PROJECT_SOURCE_DIR}/../shared/tools/run-in-vm.sh"
   TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+
+# Unit tests of goniod's parts (state store, session log, staleness, command
+# dispatch, config checks): one GoogleTest executable per *_test.cpp file.
+if(TARGET gonio::daemon)
+  file(GLOB GONIO_DAEMON_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+  foreach(src ${GONIO_DAEMON_TESTS})
+    get_filename_component(n ${src} NAME_WE)
+    gonio_add_test(daemon_${n} SOURCES ${src} LIBS gonio::daemon PREFIX daemon.)
+  endforeach()
+endif()

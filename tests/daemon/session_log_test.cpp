@@ -1,0 +1,111 @@
+#include "gonio/daemon/session_log.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <sstream>
+#include <vector>
+
+#include "temp_dir.h"
+
+using gonio::bus::Measurement;
+using gonio::daemon::SessionLog;
+using gonio::test::readText;
+using gonio::test::TempDir;
+
+namespace {
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string part; std::getline(in, part, sep);) out.push_back(part);
+  return out;
+}
+
+Measurement sample(int axis, std::uint64_t sequence) {
+  Measurement m;
+  m.axis = axis;
+  m.sequence = sequence;
+  m.counter = static_cast<std::uint32_t>(sequence + 7);
+  m.t_capture_wall_ns = 1'700'000'000'123'456'789;
+  m.t_capture_mono_ns = 5'000'000'000;
+  m.t_arrival_mono_ns = 5'001'000'000;
+  m.t_result_mono_ns = 5'004'000'000;
+  m.valid = true;
+  m.rate_valid = true;
+  m.angle_deg = -12.3456786;
+  m.rate_deg_s = 0.5;
+  m.sigma_deg = 0.0021;
+  m.points = 42;
+  m.status = 1;
+  m.truth_angle_deg = -12.345;
+  return m;
+}
+
+}  // namespace
+
+TEST(SessionLog, RowHasOneFieldPerColumnWithTheValues) {
+  const auto columns = split(std::string(SessionLog::header()).substr(0, 1000), ',');
+  const std::string row = SessionLog::formatRow(sample(1, 99), 5'005'000'000);
+  ASSERT_EQ(row.back(), '\n');
+  const auto fields = split(row.substr(0, row.size() - 1), ',');
+  ASSERT_EQ(fields.size(), columns.size());
+  auto field = [&](const std::string& name) {
+    for (size_t i = 0; i < columns.size(); ++i)
+      if (columns[i] == name || columns[i] == name + "\n") return fields[i];
+    ADD_FAILURE() << "no column " << name;
+    return std::string();
+  };
+  EXPECT_EQ(field("axis"), "1");
+  EXPECT_EQ(field("sequence"), "99");
+  EXPECT_EQ(field("counter"), "106");
+  EXPECT_EQ(field("t_capture_wall_ns"), "1700000000123456789");
+  EXPECT_EQ(field("t_published_mono_ns"), "5005000000");
+  EXPECT_EQ(field("angle_deg"), "-12.345679");  // 6 decimals
+  EXPECT_EQ(field("points"), "42");
+  EXPECT_EQ(field("valid"), "1");
+  EXPECT_EQ(field("rate_valid"), "1");
+}
+
+TEST(SessionLog, NewFileGetsTheHeaderAndAReopenAppends) {
+  TempDir dir;
+  const std::string path = dir / "session.csv";
+  {
+    auto log = SessionLog::open(path);
+    ASSERT_TRUE(log.ok()) << log.error();
+    log.value()->write(sample(0, 1), 10);
+    log.value()->write(sample(0, 2), 20);
+  }
+  {
+    auto log = SessionLog::open(path);  // a restart: no second header
+    ASSERT_TRUE(log.ok()) << log.error();
+    log.value()->write(sample(1, 3), 30);
+  }
+  const auto lines = split(readText(path), '\n');
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(lines[0] + "\n", SessionLog::header());
+  EXPECT_EQ(lines[1] + "\n", SessionLog::formatRow(sample(0, 1), 10));
+  EXPECT_EQ(lines[2] + "\n", SessionLog::formatRow(sample(0, 2), 20));
+  EXPECT_EQ(lines[3] + "\n", SessionLog::formatRow(sample(1, 3), 30));
+}
+
+TEST(SessionLog, HugeValuesAreWrittenWhole) {
+  Measurement m = sample(0, 1);
+  m.angle_deg = 1e300;  // %f prints 301 digits: longer than the row buffer
+  const std::string row = SessionLog::formatRow(m, 1);
+  ASSERT_EQ(row.back(), '\n');
+  const auto fields = split(row.substr(0, row.size() - 1), ',');
+  ASSERT_EQ(fields.size(), split(SessionLog::header(), ',').size());
+  EXPECT_EQ(std::strtod(fields[9].c_str(), nullptr), 1e300);  // angle_deg
+  EXPECT_EQ(fields.back(), "1");                              // rate_valid, after it
+}
+
+TEST(SessionLog, UnopenableFileIsNamedWithTheReason) {
+  TempDir dir;
+  const std::string path = dir / "no/such/dir/session.csv";
+  auto log = SessionLog::open(path);
+  ASSERT_FALSE(log.ok());
+  EXPECT_NE(log.error().find(path), std::string::npos) << log.error();
+  EXPECT_NE(log.error().find("cannot open the session log"), std::string::npos) << log.error();
+  EXPECT_NE(log.error().find("No such file"), std::string::npos) << log.error();
+}
