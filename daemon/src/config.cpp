@@ -3,7 +3,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
-#include <regex>
 #include <set>
 #include <sstream>
 
@@ -78,6 +77,7 @@ class Section {
   void fail(const std::string& key, const std::string& what) {
     errors_->push_back((key.empty() ? path_ : join(key)) + ": " + what);
   }
+  const std::string& path() const { return path_; }
   std::string join(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
  private:
@@ -153,6 +153,134 @@ void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::st
   }
 }
 
+// The synthetic camera renders the scene an axis calibration file describes
+// (the truth); it is loaded now so that validation sees it.
+void loadScene(const std::string& key, AxisConfig* a, std::vector<std::string>* errors) {
+  if (a->camera.backend != "synthetic" || a->scene_path.empty()) return;
+  auto f = io::readAxisCalibrationFile(a->scene_path);
+  if (!f) {
+    errors->push_back(key + ".camera.synthetic.scene: " + f.error());
+    return;
+  }
+  a->camera.synthetic.camera = f->camera;
+  a->camera.synthetic.target = f->target;
+  a->camera.synthetic.axis = f->axis;
+}
+
+void readEstimator(Section e, vision::AngleEstimatorOptions* o) {
+  e.get("min_points", &o->min_points);
+  e.get("max_rms_px", &o->max_rms_px);
+  e.get("max_sigma_deg", &o->max_sigma_deg);
+  e.get("eligibility_ratio", &o->eligibility_ratio);
+  e.get("tau_m_fraction", &o->tau_m_fraction);
+  e.get("tau_alpha_deg", &o->tau_alpha_deg);
+  e.get("mismatch_floor_px", &o->mismatch_floor_px);
+  e.get("mismatch_p", &o->mismatch_p);
+}
+
+// The file speaks degrees; the filter radians.
+void readRate(Section r, vision::RateFilterOptions* o) {
+  double accel_deg = o->accel_noise_rad_s2 * 180 / M_PI;
+  r.get("accel_noise_deg_s2", &accel_deg);
+  o->accel_noise_rad_s2 = accel_deg * M_PI / 180;
+  r.get("min_updates", &o->min_updates);
+  double max_sigma_deg = o->max_rate_sigma_rad_s * 180 / M_PI;
+  r.get("max_rate_sigma_deg_s", &max_sigma_deg);
+  o->max_rate_sigma_rad_s = max_sigma_deg * M_PI / 180;
+}
+
+void readDetector(Section d, vision::TrackerOptions* o) {
+  d.get("min_spacing_px", &o->detector.min_spacing_px);
+  d.get("min_contrast", &o->detector.min_contrast);
+  d.get("search_fraction", &o->search_fraction);
+}
+
+AxisConfig readAxis(Section s, const fs::path& dir, std::vector<std::string>* errors) {
+  AxisConfig a;
+  s.get("name", &a.name);
+  std::string cal;
+  s.get("calibration", &cal);
+  a.calibration_path = resolve(dir, cal);
+  s.get("direction", &a.direction);
+  s.get("tracking", &a.tracking);
+  s.get("mismatch_alarm_frames", &a.mismatch_alarm_frames);
+  readCamera(s.child("camera"), dir, &a.camera, &a.scene_path);
+  loadScene(s.path(), &a, errors);
+  readEstimator(s.child("estimator"), &a.estimator);
+  readRate(s.child("rate"), &a.rate);
+  readDetector(s.child("detector"), &a.tracker);
+  return a;
+}
+
+void readAxes(Section& top, const fs::path& dir, std::vector<AxisConfig>* axes,
+              std::vector<std::string>* errors) {
+  const YAML::Node list = top.raw("axes");
+  if (!list || !list.IsSequence()) return;  // validate() says what is missing
+  for (size_t i = 0; i < list.size(); ++i)
+    axes->push_back(
+        readAxis(Section(list[i], "axes[" + std::to_string(i) + "]", errors), dir, errors));
+}
+
+void readCan(Section c, CanOutputConfig* can) {
+  c.get("enabled", &can->enabled);
+  c.get("transport", &can->transport);
+  c.get("log_path", &can->log_path);
+  c.get("interface", &can->interface);
+  c.get("base_id", &can->encoder.base_id);
+  c.get("extended_ids", &can->encoder.extended_ids);
+  c.get("axis_stride", &can->encoder.axis_stride);
+  c.get("publish_period_ms", &can->encoder.publish_period_ms);
+  c.get("send_rate_frame", &can->encoder.send_rate_frame);
+  c.get("send_time_frame", &can->encoder.send_time_frame);
+  c.get("commands_enabled", &can->encoder.commands_enabled);
+}
+
+void readModbus(Section m, ModbusOutputConfig* mb) {
+  m.get("enabled", &mb->enabled);
+  m.get("transport", &mb->server.transport);
+  m.get("address", &mb->server.tcp_address);
+  m.get("port", &mb->server.tcp_port);
+  m.get("max_clients", &mb->server.max_clients);
+  m.get("idle_timeout_ms", &mb->server.idle_timeout_ms);
+  m.get("request_timeout_ms", &mb->server.request_timeout_ms);
+  m.get("rtu_device", &mb->server.rtu_device);
+  m.get("rtu_baud", &mb->server.rtu_baud);
+  m.get("rtu_parity", &mb->server.rtu_parity);
+  m.get("rtu_data_bits", &mb->server.rtu_data_bits);
+  m.get("rtu_stop_bits", &mb->server.rtu_stop_bits);
+  m.get("unit_id", &mb->server.unit_id);
+  m.get("word_order", &mb->server.word_order);
+}
+
+// What the buses take from the rest of the file.
+void deriveOutputs(DaemonConfig* cfg) {
+  const int axes = std::max<int>(1, static_cast<int>(cfg->axes.size()));
+  cfg->can.encoder.axis_count = axes;
+  cfg->modbus.server.num_axes = axes;
+  cfg->modbus.server.stale_timeout_ms = cfg->stale_timeout_ms;
+}
+
+io::Result<YAML::Node> readYaml(const std::string& path) {
+  try {
+    return YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    return Error{path + ": cannot be read (missing or not readable)"};
+  } catch (const YAML::Exception& e) {
+    return Error{path + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ": " + e.msg +
+                 ")"};
+  }
+}
+
+// The first problem in full, and how many more there are.
+std::string summarize(const std::string& path, const std::vector<std::string>& errors) {
+  std::ostringstream msg;
+  msg << path << ": " << errors.front();
+  if (errors.size() > 1)
+    msg << " (and " << errors.size() - 1 << " more problem" << (errors.size() > 2 ? "s" : "")
+        << ": " << errors[1] << (errors.size() > 2 ? "; ..." : "") << ")";
+  return msg.str();
+}
+
 }  // namespace
 
 io::Result<DaemonConfig> loadConfig(const std::string& path) {
@@ -161,159 +289,24 @@ io::Result<DaemonConfig> loadConfig(const std::string& path) {
   const fs::path abs = fs::absolute(path, ec);
   cfg.path = abs.string();
   const fs::path dir = abs.parent_path();
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    return Error{path + ": cannot be read (missing or not readable)"};
-  } catch (const YAML::Exception& e) {
-    return Error{path + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ": " + e.msg +
-                 ")"};
-  }
-  std::vector<std::string> errors;
+  auto root = readYaml(path);
+  if (!root) return Error{root.error()};
+  std::vector<std::string> errors;  // types, unknown keys, unreadable scenes
   {
-    Section top(root, "", &errors);
+    Section top(root.value(), "", &errors);
     std::string state_dir = cfg.state_dir;
     top.get("state_dir", &state_dir);
     cfg.state_dir = resolve(dir, state_dir);
     top.get("stale_timeout_ms", &cfg.stale_timeout_ms);
-    if (cfg.stale_timeout_ms < 10 || cfg.stale_timeout_ms > 60000)
-      top.fail("stale_timeout_ms", "must be between 10 and 60000 ms");
     top.get("session_log", &cfg.session_log);
-
-    const YAML::Node axes = top.raw("axes");
-    if (!axes || !axes.IsSequence() || axes.size() == 0) {
-      top.fail("axes", "must be a list of at least one axis");
-    } else if (axes.size() > static_cast<size_t>(bus::can::kMaxAxes)) {
-      top.fail("axes", "at most " + std::to_string(bus::can::kMaxAxes) + " axes");
-    } else {
-      std::set<std::string> names;
-      for (size_t i = 0; i < axes.size(); ++i) {
-        AxisConfig a;
-        const std::string p = "axes[" + std::to_string(i) + "]";
-        Section s(axes[i], p, &errors);
-        s.get("name", &a.name);
-        if (!std::regex_match(a.name, std::regex("[a-z0-9_-]{1,32}")))
-          s.fail("name", "must be 1-32 characters of a-z, 0-9, _ and -");
-        else if (!names.insert(a.name).second)
-          s.fail("name", "'" + a.name + "' is used by another axis");
-        std::string cal;
-        s.get("calibration", &cal);
-        if (cal.empty())
-          s.fail("calibration", "is required (an axis calibration file from gonio calibrate axis)");
-        a.calibration_path = resolve(dir, cal);
-        s.get("direction", &a.direction);
-        if (a.direction != 1 && a.direction != -1) s.fail("direction", "must be 1 or -1");
-        s.get("tracking", &a.tracking);
-        s.get("mismatch_alarm_frames", &a.mismatch_alarm_frames);
-        if (a.mismatch_alarm_frames < 1 || a.mismatch_alarm_frames > 1000)
-          s.fail("mismatch_alarm_frames", "must be 1..1000 (consecutive frames)");
-        readCamera(s.child("camera"), dir, &a.camera, &a.scene_path);
-        if (a.camera.backend == "synthetic") {
-          // The synthetic camera renders the scene an axis calibration file
-          // describes (the truth); load it now so validation sees it.
-          if (a.scene_path.empty()) {
-            errors.push_back(p +
-                             ".camera.synthetic.scene: is required for the synthetic camera (an "
-                             "axis calibration file describing the scene)");
-          } else if (auto f = io::readAxisCalibrationFile(a.scene_path); !f) {
-            errors.push_back(p + ".camera.synthetic.scene: " + f.error());
-          } else {
-            a.camera.synthetic.camera = f->camera;
-            a.camera.synthetic.target = f->target;
-            a.camera.synthetic.axis = f->axis;
-          }
-        }
-        if (const std::string why = a.camera.validate();
-            !why.empty() && !(a.camera.backend == "synthetic" && a.scene_path.empty()))
-          errors.push_back(p + ".camera: " + why);
-        {
-          Section e = s.child("estimator");
-          auto& o = a.estimator;
-          e.get("min_points", &o.min_points);
-          e.get("max_rms_px", &o.max_rms_px);
-          e.get("max_sigma_deg", &o.max_sigma_deg);
-          e.get("eligibility_ratio", &o.eligibility_ratio);
-          e.get("tau_m_fraction", &o.tau_m_fraction);
-          e.get("tau_alpha_deg", &o.tau_alpha_deg);
-          e.get("mismatch_floor_px", &o.mismatch_floor_px);
-          e.get("mismatch_p", &o.mismatch_p);
-          if (const std::string why = o.validate(); !why.empty()) e.fail("", why);
-        }
-        {
-          Section r = s.child("rate");
-          double accel_deg = a.rate.accel_noise_rad_s2 * 180 / M_PI;
-          r.get("accel_noise_deg_s2", &accel_deg);
-          a.rate.accel_noise_rad_s2 = accel_deg * M_PI / 180;
-          r.get("min_updates", &a.rate.min_updates);
-          double max_sigma_deg = a.rate.max_rate_sigma_rad_s * 180 / M_PI;
-          r.get("max_rate_sigma_deg_s", &max_sigma_deg);
-          a.rate.max_rate_sigma_rad_s = max_sigma_deg * M_PI / 180;
-          if (const std::string why = a.rate.validate(); !why.empty()) r.fail("", why);
-        }
-        {
-          Section d = s.child("detector");
-          d.get("min_spacing_px", &a.tracker.detector.min_spacing_px);
-          d.get("min_contrast", &a.tracker.detector.min_contrast);
-          d.get("search_fraction", &a.tracker.search_fraction);
-          if (const std::string why = a.tracker.validate(); !why.empty()) d.fail("", why);
-        }
-        cfg.axes.push_back(std::move(a));
-      }
-    }
-
+    readAxes(top, dir, &cfg.axes, &errors);
     Section out = top.child("outputs");
-    {
-      Section c = out.child("can");
-      auto& can = cfg.can;
-      c.get("enabled", &can.enabled);
-      c.get("transport", &can.transport);
-      if (can.transport != "log" && can.transport != "socketcan")
-        c.fail("transport", "must be 'log' (candump file) or 'socketcan'");
-      c.get("log_path", &can.log_path);
-      c.get("interface", &can.interface);
-      c.get("base_id", &can.encoder.base_id);
-      c.get("extended_ids", &can.encoder.extended_ids);
-      c.get("axis_stride", &can.encoder.axis_stride);
-      c.get("publish_period_ms", &can.encoder.publish_period_ms);
-      c.get("send_rate_frame", &can.encoder.send_rate_frame);
-      c.get("send_time_frame", &can.encoder.send_time_frame);
-      c.get("commands_enabled", &can.encoder.commands_enabled);
-      can.encoder.axis_count = std::max<int>(1, static_cast<int>(cfg.axes.size()));
-      if (can.enabled)
-        if (const std::string why = can.encoder.validate(); !why.empty()) c.fail("", why);
-    }
-    {
-      Section m = out.child("modbus");
-      auto& mb = cfg.modbus;
-      m.get("enabled", &mb.enabled);
-      m.get("transport", &mb.server.transport);
-      m.get("address", &mb.server.tcp_address);
-      m.get("port", &mb.server.tcp_port);
-      m.get("max_clients", &mb.server.max_clients);
-      m.get("idle_timeout_ms", &mb.server.idle_timeout_ms);
-      m.get("request_timeout_ms", &mb.server.request_timeout_ms);
-      m.get("rtu_device", &mb.server.rtu_device);
-      m.get("rtu_baud", &mb.server.rtu_baud);
-      m.get("rtu_parity", &mb.server.rtu_parity);
-      m.get("rtu_data_bits", &mb.server.rtu_data_bits);
-      m.get("rtu_stop_bits", &mb.server.rtu_stop_bits);
-      m.get("unit_id", &mb.server.unit_id);
-      m.get("word_order", &mb.server.word_order);
-      mb.server.num_axes = std::max<int>(1, static_cast<int>(cfg.axes.size()));
-      mb.server.stale_timeout_ms = cfg.stale_timeout_ms;
-      if (mb.enabled)
-        if (const std::string why = mb.server.validate(); !why.empty()) m.fail("", why);
-    }
+    readCan(out.child("can"), &cfg.can);
+    readModbus(out.child("modbus"), &cfg.modbus);
   }
-  if (!errors.empty()) {
-    std::ostringstream msg;
-    msg << path << ": " << errors.front();
-    if (errors.size() > 1)
-      msg << " (and " << errors.size() - 1 << " more problem" << (errors.size() > 2 ? "s" : "")
-          << ": " << errors[1] << (errors.size() > 2 ? "; ..." : "") << ")";
-    return Error{msg.str()};
-  }
+  deriveOutputs(&cfg);
+  for (std::string& p : cfg.problems()) errors.push_back(std::move(p));
+  if (!errors.empty()) return Error{summarize(path, errors)};
   return cfg;
 }
 

@@ -1,6 +1,8 @@
 // goniod's configuration (config/goniod.yaml documents every key). Each
-// section is a struct with defaults; loadConfig() validates everything and
-// names the file, the key and the problem. Relative paths: inputs (calibration,
+// section is a struct with defaults and a validate() whose message names the
+// key as goniod.yaml spells it and the bad value (AxisConfig's keys relative
+// to its entry in `axes`); loadConfig() maps the keys, calls
+// DaemonConfig::validate() and names the file. Relative paths: inputs (calibration,
 // scene, image folders, state_dir) are relative to the config file's folder;
 // outputs (logs) to the working directory.
 #pragma once
@@ -33,6 +35,9 @@ struct AxisConfig {
   // as many consecutive ok frames, or a calibration reload, clear it.
   int mismatch_alarm_frames = 5;
   int direction = 1;  // default sign (the state file's tare/direction win)
+
+  // The first problem, e.g. "direction: must be 1 or -1, not 2".
+  io::Status validate() const;
 };
 
 struct CanOutputConfig {
@@ -41,11 +46,17 @@ struct CanOutputConfig {
   std::string log_path = "goniod-can.log";
   std::string interface = "can0";
   bus::can::CanEncoderConfig encoder;
+
+  // Keys under outputs.can; the encoder's ids are checked only when enabled.
+  io::Status validate() const;
 };
 
 struct ModbusOutputConfig {
   bool enabled = true;
   bus::modbus::ModbusServerConfig server;
+
+  // Keys under outputs.modbus, checked only when enabled.
+  io::Status validate() const;
 };
 
 struct DaemonConfig {
@@ -56,6 +67,12 @@ struct DaemonConfig {
   std::vector<AxisConfig> axes;
   CanOutputConfig can;
   ModbusOutputConfig modbus;
+
+  // Everything, the sections' validate() included, and the names unique.
+  io::Status validate() const;
+  // The first problem of every section (each axis, outputs.can, ...) in the
+  // order of the file: validate() gives the first of them.
+  std::vector<std::string> problems() const;
 };
 
 io::Result<DaemonConfig> loadConfig(const std::string& path);
