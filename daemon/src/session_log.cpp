@@ -50,7 +50,12 @@ io::Result<std::unique_ptr<SessionLog>> SessionLog::open(const std::string& path
 SessionLog::~SessionLog() { std::fclose(f_); }
 
 void SessionLog::write(const bus::Measurement& m, std::int64_t t_published_mono_ns) {
-  std::fputs(formatRow(m, t_published_mono_ns).c_str(), f_);
+  char buf[512];  // every row of finite values fits: no allocation per measurement
+  const int n = printRow(buf, sizeof buf, m, t_published_mono_ns);
+  if (n >= 0 && static_cast<size_t>(n) < sizeof buf)
+    std::fwrite(buf, 1, static_cast<size_t>(n), f_);
+  else
+    std::fputs(formatRow(m, t_published_mono_ns).c_str(), f_);
 }
 
 void SessionLog::flush() { std::fflush(f_); }

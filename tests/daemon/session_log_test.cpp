@@ -98,6 +98,14 @@ TEST(SessionLog, HugeValuesAreWrittenWhole) {
   ASSERT_EQ(fields.size(), split(SessionLog::header(), ',').size());
   EXPECT_EQ(std::strtod(fields[9].c_str(), nullptr), 1e300);  // angle_deg
   EXPECT_EQ(fields.back(), "1");                              // rate_valid, after it
+  // And so does the log (its row buffer is too short for it).
+  TempDir dir;
+  {
+    auto log = SessionLog::open(dir / "s.csv");
+    ASSERT_TRUE(log.ok()) << log.error();
+    log.value()->write(m, 1);
+  }
+  EXPECT_EQ(readText(dir / "s.csv"), std::string(SessionLog::header()) + row);
 }
 
 TEST(SessionLog, UnopenableFileIsNamedWithTheReason) {
