@@ -25,7 +25,6 @@
 #include "gonio/daemon/session_log.h"
 #include "gonio/daemon/staleness.h"
 #include "gonio/daemon/state_store.h"
-#include "gonio/io/atomic_file.h"
 #include "gonio/io/calibration_file.h"
 
 namespace gonio::daemon {
