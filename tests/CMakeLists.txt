@@ -19,6 +19,8 @@ file(GLOB GONIO_VISION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/visio
 foreach(src ${GONIO_VISION_TESTS})
   get_filename_component(n ${src} NAME_WE)
   gonio_add_test(vision_${n} SOURCES ${src} LIBS gonio::vision opencv_imgcodecs)
+  # The *_stages_test.cpp files test a library's internal stages (vision/src/*_stages.h).
+  target_include_directories(vision_${n} PRIVATE ${PROJECT_SOURCE_DIR}/vision/src)
 endforeach()
 
 file(GLOB GONIO_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cpp)
