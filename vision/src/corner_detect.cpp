@@ -294,63 +294,68 @@ std::vector<double> nearestNeighbourDistance(const std::vector<Eigen::Vector2d>&
   return nn;
 }
 
-}  // namespace
-
-std::string CornerDetectorOptions::validate() const {
-  if (!(min_spacing_px >= 3)) return "min_spacing_px must be at least 3 pixels";
-  if (!(min_contrast > 0)) return "min_contrast must be a positive number of grey levels";
-  if (max_corners < 1) return "max_corners must be at least 1";
-  if (!(smoothing_sigma_px >= 0 && smoothing_sigma_px <= 5))
-    return "smoothing_sigma_px must be between 0 and 5 pixels";
-  if (refine_half_window_px < 1 || refine_half_window_px > 6)
-    return "refine_half_window_px must be between 1 and 6 pixels";
-  return {};
-}
-
-std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptions& options) {
-  std::vector<Corner> out;
-  if (gray.empty() || gray.type() != CV_8UC1 || gray.cols < 16 || gray.rows < 16) return out;
-  const cv::Mat g = smoothFloat(gray, options.smoothing_sigma_px);
+// Saddle response at every interior pixel of the smoothed image (0 on the border).
+cv::Mat saddleResponseMap(const cv::Mat& g) {
   const int W = g.cols, H = g.rows;
-
-  // Response, then 3 x 3 non-maximum suppression above the threshold.
   cv::Mat resp(H, W, CV_32F, cv::Scalar(0));
   for (int y = 1; y < H - 1; ++y) {
     float* r = resp.ptr<float>(y);
     for (int x = 1; x < W - 1; ++x) r[x] = saddleResponse(g, x, y);
   }
+  return resp;
+}
+
+// 3 x 3 non-maximum suppression: ties go to the first pixel in raster order, so a
+// plateau yields one maximum. r0, r1, r2 are the rows above, at and below x.
+inline bool isLocalMaximum(const float* r0, const float* r1, const float* r2, int x) {
+  const float c = r1[x];
+  return !(c < r1[x - 1] || c <= r1[x + 1] || c < r0[x - 1] || c < r0[x] || c < r0[x + 1] ||
+           c <= r2[x - 1] || c <= r2[x] || c <= r2[x + 1]);
+}
+
+// Cheap contrast pre-check on 8 pixels of the inner ring (most maxima are noise in flat
+// regions); the full test in validateCorner needs at least 0.5 min_contrast there.
+class RingPrecheck {
+ public:
+  RingPrecheck(double ring, double min_contrast)
+      : pre_contrast_(static_cast<float>(0.4 * min_contrast)) {
+    const int ri = std::max(1, static_cast<int>(std::lround(ring)));
+    const int rd = std::max(1, static_cast<int>(std::lround(ring / std::sqrt(2.0))));
+    const int off[8][2] = {{ri, 0},  {rd, rd},   {0, ri},  {-rd, rd},
+                           {-ri, 0}, {-rd, -rd}, {0, -ri}, {rd, -rd}};
+    std::copy(&off[0][0], &off[0][0] + 16, &off_[0][0]);
+  }
+  bool passes(const cv::Mat& g, int x, int y) const {
+    float lo = 1e30f, hi = -1e30f;
+    for (int k = 0; k < 8; ++k) {
+      const float v = g.ptr<float>(y + off_[k][1])[x + off_[k][0]];
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    return hi - lo >= pre_contrast_;
+  }
+
+ private:
+  int off_[8][2];
+  float pre_contrast_;
+};
+
+// Every local maximum of the response above the threshold that refines to a saddle
+// and passes the ring validation, with its strength.
+std::vector<Corner> candidateCorners(const cv::Mat& g, const cv::Mat& resp, const SaddleFit& fit,
+                                     const CornerDetectorOptions& options) {
+  const int W = g.cols, H = g.rows;
   const float thr = static_cast<float>(responseThreshold(options));
   const double ring = ringRadius(options);
   const int border = static_cast<int>(std::ceil(ring)) + 2;
-  const SaddleFit& fit = saddleFit(refineHalfWindow(options));
-
-  const int ri = std::max(1, static_cast<int>(std::lround(ring)));
-  const int rd = std::max(1, static_cast<int>(std::lround(ring / std::sqrt(2.0))));
-  const int ring_off[8][2] = {{ri, 0},  {rd, rd},   {0, ri},  {-rd, rd},
-                              {-ri, 0}, {-rd, -rd}, {0, -ri}, {rd, -rd}};
-  const float pre_contrast = static_cast<float>(0.4 * options.min_contrast);
+  const RingPrecheck precheck(ring, options.min_contrast);
   std::vector<Corner> cand;
   for (int y = border; y < H - border; ++y) {
     const float* r0 = resp.ptr<float>(y - 1);
     const float* r1 = resp.ptr<float>(y);
     const float* r2 = resp.ptr<float>(y + 1);
     for (int x = border; x < W - border; ++x) {
-      const float c = r1[x];
-      if (c <= thr) continue;
-      if (c < r1[x - 1] || c <= r1[x + 1] || c < r0[x - 1] || c < r0[x] || c < r0[x + 1] ||
-          c <= r2[x - 1] || c <= r2[x] || c <= r2[x + 1])
-        continue;
-      // Cheap contrast pre-check on 8 pixels of the inner ring (most maxima are noise
-      // in flat regions); the full test below needs at least 0.5 min_contrast there.
-      {
-        float lo = 1e30f, hi = -1e30f;
-        for (int k = 0; k < 8; ++k) {
-          const float v = g.ptr<float>(y + ring_off[k][1])[x + ring_off[k][0]];
-          lo = std::min(lo, v);
-          hi = std::max(hi, v);
-        }
-        if (hi - lo < pre_contrast) continue;
-      }
+      if (r1[x] <= thr || !isLocalMaximum(r0, r1, r2, x) || !precheck.passes(g, x, y)) continue;
       // Refine first: the ring test wants the ring centred on the corner (the integer
       // maximum can be 0.7 px off, which breaks the symmetry test at small radii).
       Eigen::Vector2d p(x, y);
@@ -360,15 +365,20 @@ std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptio
       cand.push_back({p, strength});
     }
   }
+  return cand;
+}
 
-  // Strongest first; drop any point within 0.4 spacing of a stronger one (plateaus,
-  // two maxima converging on one corner).
+// Strongest first; drop any point within 0.4 spacing of a stronger one (plateaus, two
+// maxima converging on one corner). At most max_corners; W x H is the image size.
+std::vector<Corner> strongestSeparated(std::vector<Corner> cand, int W, int H,
+                                       const CornerDetectorOptions& options) {
   std::sort(cand.begin(), cand.end(),
             [](const Corner& a, const Corner& b) { return a.strength > b.strength; });
   const double min_d = std::max(1.5, 0.4 * options.min_spacing_px);
   const double cell = min_d;
   const int gw = static_cast<int>(W / cell) + 1, gh = static_cast<int>(H / cell) + 1;
   std::vector<std::vector<int>> grid(static_cast<size_t>(gw) * gh);
+  std::vector<Corner> out;
   for (const Corner& c : cand) {
     const int gx = static_cast<int>(c.uv.x() / cell), gy = static_cast<int>(c.uv.y() / cell);
     bool near = false;
@@ -384,17 +394,44 @@ std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptio
     out.push_back(c);
     if (static_cast<int>(out.size()) >= options.max_corners) break;
   }
+  return out;
+}
 
-  // Second pass with each corner's own window, from the first pass's estimate.
+// Second pass with each corner's own window, from the first pass's estimate (which used
+// the window `first_half`).
+void refineWithOwnWindows(const cv::Mat& g, int first_half, const CornerDetectorOptions& options,
+                          std::vector<Corner>& corners) {
   std::vector<Eigen::Vector2d> uv;
-  for (const Corner& c : out) uv.push_back(c.uv);
+  for (const Corner& c : corners) uv.push_back(c.uv);
   const std::vector<double> nn = nearestNeighbourDistance(uv, 32.0);
-  for (size_t k = 0; k < out.size(); ++k) {
+  for (size_t k = 0; k < corners.size(); ++k) {
     const int h = adaptiveHalfWindow(options, nn[k]);
-    if (h == fit.half) continue;
-    Eigen::Vector2d p = out[k].uv;
-    if (refineSaddle(g, saddleFit(h), &p, kMaxWindowDisagreementPx)) out[k].uv = p;
+    if (h == first_half) continue;
+    Eigen::Vector2d p = corners[k].uv;
+    if (refineSaddle(g, saddleFit(h), &p, kMaxWindowDisagreementPx)) corners[k].uv = p;
   }
+}
+
+}  // namespace
+
+std::string CornerDetectorOptions::validate() const {
+  if (!(min_spacing_px >= 3)) return "min_spacing_px must be at least 3 pixels";
+  if (!(min_contrast > 0)) return "min_contrast must be a positive number of grey levels";
+  if (max_corners < 1) return "max_corners must be at least 1";
+  if (!(smoothing_sigma_px >= 0 && smoothing_sigma_px <= 5))
+    return "smoothing_sigma_px must be between 0 and 5 pixels";
+  if (refine_half_window_px < 1 || refine_half_window_px > 6)
+    return "refine_half_window_px must be between 1 and 6 pixels";
+  return {};
+}
+
+std::vector<Corner> detectCorners(const cv::Mat& gray, const CornerDetectorOptions& options) {
+  if (gray.empty() || gray.type() != CV_8UC1 || gray.cols < 16 || gray.rows < 16) return {};
+  const cv::Mat g = smoothFloat(gray, options.smoothing_sigma_px);
+  const SaddleFit& fit = saddleFit(refineHalfWindow(options));
+  std::vector<Corner> out = strongestSeparated(
+      candidateCorners(g, saddleResponseMap(g), fit, options), g.cols, g.rows, options);
+  refineWithOwnWindows(g, fit.half, options, out);
   return out;
 }
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <utility>
+#include <vector>
 
 namespace gonio::vision {
 namespace {
@@ -75,149 +77,227 @@ cv::Mat backgroundTexture(int width, int height, double amplitude, std::uint64_t
   return out;
 }
 
-}  // namespace
+// The board plane seen from the camera: where a normalised ray meets it, in board units.
+struct BoardPlane {
+  Eigen::Vector3d r1, r2, r3;  // columns of cam_from_target's rotation
+  double r1t, r2t, r3t;        // r_i . t
+  double sq;                   // square, mm
 
-RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
-                           const Eigen::Isometry3d& cam_from_target, const RenderOptions& options) {
-  const int W = camera.width, H = camera.height;
-  const int S = std::max(1, options.supersample);
-  RenderedFrame frame;
-
-  const Eigen::Matrix3d R = cam_from_target.linear();
-  const Eigen::Vector3d t = cam_from_target.translation();
-  const Eigen::Vector3d r1 = R.col(0), r2 = R.col(1), r3 = R.col(2);
-  const double r3t = r3.dot(t), r1t = r1.dot(t), r2t = r2.dot(t);
-  // Camera centre in the target frame is -R^T t; its z_t is -r3.t. Printed side faces -z_t.
-  const bool front = r3t > 0;
-  const double sq = target.square_mm;
-
-  // Normalised undistorted rays at the pixel corners (x - 0.5, y - 0.5), x in [0, W],
-  // y in [0, H]. With distortion, exact unprojections on a 2-px lattice are bilinearly
-  // interpolated: the map's curvature is ~1e-3 px/px^2 for strong barrel distortion, so
-  // the interpolation error is ~5e-4 px, far below what the detectors resolve.
-  const int GW = W + 1, GH = H + 1;
-  std::vector<double> nx(static_cast<size_t>(GW) * GH), ny(nx.size());
-  if (!camera.hasDistortion()) {
-    for (int y = 0; y < GH; ++y)
-      for (int x = 0; x < GW; ++x) {
-        nx[y * GW + x] = (x - 0.5 - camera.cx) / camera.fx;
-        ny[y * GW + x] = (y - 0.5 - camera.cy) / camera.fy;
-      }
-  } else {
-    constexpr int kStep = 2;
-    const int CW = W / kStep + 2, CH = H / kStep + 2;
-    std::vector<Eigen::Vector2d> coarse(static_cast<size_t>(CW) * CH);
-    for (int j = 0; j < CH; ++j)
-      for (int i = 0; i < CW; ++i)
-        coarse[j * CW + i] = unprojectToNormalized(camera, {i * kStep - 0.5, j * kStep - 0.5});
-    for (int y = 0; y < GH; ++y) {
-      const int j = std::min(y / kStep, CH - 2);
-      const double fy = (y - j * kStep) / double(kStep);
-      for (int x = 0; x < GW; ++x) {
-        const int i = std::min(x / kStep, CW - 2);
-        const double fx = (x - i * kStep) / double(kStep);
-        const Eigen::Vector2d p =
-            (1 - fy) * ((1 - fx) * coarse[j * CW + i] + fx * coarse[j * CW + i + 1]) +
-            fy * ((1 - fx) * coarse[(j + 1) * CW + i] + fx * coarse[(j + 1) * CW + i + 1]);
-        nx[y * GW + x] = p.x();
-        ny[y * GW + x] = p.y();
-      }
-    }
+  explicit BoardPlane(const Eigen::Isometry3d& cam_from_target, double square_mm) {
+    const Eigen::Matrix3d R = cam_from_target.linear();
+    const Eigen::Vector3d t = cam_from_target.translation();
+    r1 = R.col(0);
+    r2 = R.col(1);
+    r3 = R.col(2);
+    r3t = r3.dot(t);
+    r1t = r1.dot(t);
+    r2t = r2.dot(t);
+    sq = square_mm;
   }
+  // Camera centre in the target frame is -R^T t; its z_t is -r3.t. Printed side faces -z_t.
+  bool frontFacing() const { return r3t > 0; }
 
   // Ray (x, y, 1) meets the board plane at lambda = r3.t / r3.n; lambda <= 0 means the
   // plane lies behind the camera along that ray (ignored: background).
-  auto boardAt = [&](double x, double y, double* a, double* b) {
+  bool at(double x, double y, double* a, double* b) const {
     const double dn = r3.x() * x + r3.y() * y + r3.z();
     const double lambda = r3t / dn;
     if (!(lambda > 0) || !std::isfinite(lambda)) return false;
     *a = (lambda * (r1.x() * x + r1.y() * y + r1.z()) - r1t) / sq + 1.0;
     *b = (lambda * (r2.x() * x + r2.y() * y + r2.z()) - r2t) / sq + 1.0;
     return true;
-  };
-  std::vector<double> ga(nx.size()), gb(nx.size());
-  std::vector<unsigned char> gok(nx.size());
-  for (size_t k = 0; k < nx.size(); ++k) gok[k] = boardAt(nx[k], ny[k], &ga[k], &gb[k]);
+  }
+};
 
+// Normalised undistorted rays at the pixel corners (x - 0.5, y - 0.5), x in [0, W],
+// y in [0, H], row-major on a (W + 1) x (H + 1) lattice.
+struct CornerRays {
+  int GW = 0, GH = 0;
+  std::vector<double> nx, ny;
+};
+
+CornerRays pinholeCornerRays(const CameraIntrinsics& camera) {
+  CornerRays rays{camera.width + 1, camera.height + 1, {}, {}};
+  const int GW = rays.GW, GH = rays.GH;
+  rays.nx.resize(static_cast<size_t>(GW) * GH);
+  rays.ny.resize(rays.nx.size());
+  for (int y = 0; y < GH; ++y)
+    for (int x = 0; x < GW; ++x) {
+      rays.nx[y * GW + x] = (x - 0.5 - camera.cx) / camera.fx;
+      rays.ny[y * GW + x] = (y - 0.5 - camera.cy) / camera.fy;
+    }
+  return rays;
+}
+
+// With distortion, exact unprojections on a 2-px lattice are bilinearly interpolated: the
+// map's curvature is ~1e-3 px/px^2 for strong barrel distortion, so the interpolation error
+// is ~5e-4 px, far below what the detectors resolve.
+CornerRays distortedCornerRays(const CameraIntrinsics& camera) {
+  CornerRays rays{camera.width + 1, camera.height + 1, {}, {}};
+  const int GW = rays.GW, GH = rays.GH;
+  rays.nx.resize(static_cast<size_t>(GW) * GH);
+  rays.ny.resize(rays.nx.size());
+  constexpr int kStep = 2;
+  const int CW = camera.width / kStep + 2, CH = camera.height / kStep + 2;
+  std::vector<Eigen::Vector2d> coarse(static_cast<size_t>(CW) * CH);
+  for (int j = 0; j < CH; ++j)
+    for (int i = 0; i < CW; ++i)
+      coarse[j * CW + i] = unprojectToNormalized(camera, {i * kStep - 0.5, j * kStep - 0.5});
+  for (int y = 0; y < GH; ++y) {
+    const int j = std::min(y / kStep, CH - 2);
+    const double fy = (y - j * kStep) / double(kStep);
+    for (int x = 0; x < GW; ++x) {
+      const int i = std::min(x / kStep, CW - 2);
+      const double fx = (x - i * kStep) / double(kStep);
+      const Eigen::Vector2d p =
+          (1 - fy) * ((1 - fx) * coarse[j * CW + i] + fx * coarse[j * CW + i + 1]) +
+          fy * ((1 - fx) * coarse[(j + 1) * CW + i] + fx * coarse[(j + 1) * CW + i + 1]);
+      rays.nx[y * GW + x] = p.x();
+      rays.ny[y * GW + x] = p.y();
+    }
+  }
+  return rays;
+}
+
+CornerRays cornerRays(const CameraIntrinsics& camera) {
+  return camera.hasDistortion() ? distortedCornerRays(camera) : pinholeCornerRays(camera);
+}
+
+// Board coordinates (a, b) at every pixel corner; ok = 0 where the ray misses the plane.
+struct CornerBoardCoords {
+  std::vector<double> a, b;
+  std::vector<unsigned char> ok;
+};
+
+CornerBoardCoords boardAtCorners(const CornerRays& rays, const BoardPlane& plane) {
+  CornerBoardCoords g;
+  g.a.resize(rays.nx.size());
+  g.b.resize(rays.nx.size());
+  g.ok.resize(rays.nx.size());
+  for (size_t k = 0; k < rays.nx.size(); ++k)
+    g.ok[k] = plane.at(rays.nx[k], rays.ny[k], &g.a[k], &g.b[k]);
+  return g;
+}
+
+// Shades pixels: each from the board coordinates at its four corners, supersampled
+// only where an edge of a square or of the paper crosses it.
+class PixelShader {
+ public:
+  PixelShader(const Target& target, const RenderOptions& options, const BoardPlane& plane,
+              const CornerRays& rays, const CornerBoardCoords& g)
+      : shade_{target.cols + 1.0,  target.rows + 1.0, options.margin_squares, options.black_grey,
+               options.white_grey, options.back_grey, plane.frontFacing()},
+        plane_(plane),
+        nx_(rays.nx.data()),
+        ny_(rays.ny.data()),
+        ga_(g.a.data()),
+        gb_(g.b.data()),
+        ok_(g.ok.data()),
+        gw_(rays.GW),
+        S_(std::max(1, options.supersample)),
+        inv_s_(1.0 / S_),
+        a_lo_(-options.margin_squares),
+        a_hi_(target.cols + 1.0 + options.margin_squares),
+        b_lo_(a_lo_),
+        b_hi_(target.rows + 1.0 + options.margin_squares) {}
+
+  // Radiance of pixel (x, y) over the background radiance `bgv`.
+  float operator()(int x, int y, double bgv) const {
+    const double *ga = ga_, *gb = gb_;
+    const size_t k00 = static_cast<size_t>(y) * gw_ + x, k10 = k00 + 1, k01 = k00 + gw_,
+                 k11 = k01 + 1;
+    const int nok = ok_[k00] + ok_[k10] + ok_[k01] + ok_[k11];
+    if (nok == 0) return static_cast<float>(bgv);
+    const double amin = std::min({ga[k00], ga[k10], ga[k01], ga[k11]});
+    const double amax = std::max({ga[k00], ga[k10], ga[k01], ga[k11]});
+    const double bmin = std::min({gb[k00], gb[k10], gb[k01], gb[k11]});
+    const double bmax = std::max({gb[k00], gb[k10], gb[k01], gb[k11]});
+    if (nok == 4 && (amax < a_lo_ || amin > a_hi_ || bmax < b_lo_ || bmin > b_hi_))
+      return static_cast<float>(bgv);  // off the paper entirely
+    // Board-unit change per pixel along u and v (mean of the two pixel edges).
+    const double dau = 0.5 * ((ga[k10] - ga[k00]) + (ga[k11] - ga[k01]));
+    const double dav = 0.5 * ((ga[k01] - ga[k00]) + (ga[k11] - ga[k10]));
+    const double dbu = 0.5 * ((gb[k10] - gb[k00]) + (gb[k11] - gb[k01]));
+    const double dbv = 0.5 * ((gb[k01] - gb[k00]) + (gb[k11] - gb[k10]));
+    if (nok == 4 && noEdgeBetween(amin, amax, bmin, bmax)) {
+      // No edge crosses the pixel: shade once at its centre (the filter is then exact).
+      const double a = 0.25 * (ga[k00] + ga[k10] + ga[k01] + ga[k11]);
+      const double b = 0.25 * (gb[k00] + gb[k10] + gb[k01] + gb[k11]);
+      return static_cast<float>(
+          shade_(a, b, std::abs(dau) + std::abs(dav), std::abs(dbu) + std::abs(dbv), bgv));
+    }
+    const double wa = (std::abs(dau) + std::abs(dav)) * inv_s_;
+    const double wb = (std::abs(dbu) + std::abs(dbv)) * inv_s_;
+    return static_cast<float>(supersampled(k00, wa, wb, bgv));
+  }
+
+ private:
+  // True when [amin, amax] x [bmin, bmax] lies within one square and one paper cell.
+  bool noEdgeBetween(double amin, double amax, double bmin, double bmax) const {
+    return std::floor(amin) == std::floor(amax) && std::floor(bmin) == std::floor(bmax) &&
+           std::floor(amin - a_lo_) == std::floor(amax - a_lo_) &&
+           std::floor(bmin - b_lo_) == std::floor(bmax - b_lo_);
+  }
+
+  // Mean of S x S samples, each box-filtered analytically over its own 1/S x 1/S footprint
+  // of widths (wa, wb); k00 is the pixel's top-left corner.
+  double supersampled(size_t k00, double wa, double wb, double bgv) const {
+    const double *nx = nx_, *ny = ny_;
+    const size_t k10 = k00 + 1, k01 = k00 + gw_, k11 = k01 + 1;
+    double sum = 0;
+    for (int j = 0; j < S_; ++j) {
+      const double fy = (j + 0.5) * inv_s_;
+      const double lx = (1 - fy) * nx[k00] + fy * nx[k01], rx = (1 - fy) * nx[k10] + fy * nx[k11];
+      const double ly = (1 - fy) * ny[k00] + fy * ny[k01], ry = (1 - fy) * ny[k10] + fy * ny[k11];
+      for (int i = 0; i < S_; ++i) {
+        const double fx = (i + 0.5) * inv_s_;
+        double a, b;
+        if (plane_.at(lx + fx * (rx - lx), ly + fx * (ry - ly), &a, &b))
+          sum += shade_(a, b, wa, wb, bgv);
+        else
+          sum += bgv;
+      }
+    }
+    return sum * inv_s_ * inv_s_;
+  }
+
+  Shader shade_;
+  BoardPlane plane_;
+  // Borrowed from the CornerRays and CornerBoardCoords given to the constructor.
+  const double *nx_, *ny_, *ga_, *gb_;
+  const unsigned char* ok_;
+  size_t gw_;
+  int S_;
+  double inv_s_;
+  double a_lo_, a_hi_, b_lo_, b_hi_;
+};
+
+// Scene radiance before the occluders and the camera's exposure, blur and noise.
+cv::Mat sceneRadiance(const CameraIntrinsics& camera, const Target& target, const BoardPlane& plane,
+                      const RenderOptions& options) {
+  const int W = camera.width, H = camera.height;
+  const CornerRays rays = cornerRays(camera);
+  const CornerBoardCoords g = boardAtCorners(rays, plane);
   const cv::Mat bg = backgroundTexture(W, H, options.background_texture_grey, options.seed);
-  Shader shade{target.cols + 1.0,
-               target.rows + 1.0,
-               options.margin_squares,
-               options.black_grey,
-               options.white_grey,
-               options.back_grey,
-               front};
+  const PixelShader shadePixel(target, options, plane, rays, g);
   const double bg_mean = options.background_grey;
-  const double a_lo = -options.margin_squares, a_hi = target.cols + 1.0 + options.margin_squares;
-  const double b_lo = a_lo, b_hi = target.rows + 1.0 + options.margin_squares;
-
   cv::Mat radiance(H, W, CV_32F);
-  const double inv_s = 1.0 / S;
   for (int y = 0; y < H; ++y) {
     float* out = radiance.ptr<float>(y);
     const float* bgrow = bg.ptr<float>(y);
-    for (int x = 0; x < W; ++x) {
-      const double bgv = bg_mean + bgrow[x];
-      const size_t k00 = static_cast<size_t>(y) * GW + x, k10 = k00 + 1, k01 = k00 + GW,
-                   k11 = k01 + 1;
-      const int nok = gok[k00] + gok[k10] + gok[k01] + gok[k11];
-      if (nok == 0) {
-        out[x] = static_cast<float>(bgv);
-        continue;
-      }
-      const double amin = std::min({ga[k00], ga[k10], ga[k01], ga[k11]});
-      const double amax = std::max({ga[k00], ga[k10], ga[k01], ga[k11]});
-      const double bmin = std::min({gb[k00], gb[k10], gb[k01], gb[k11]});
-      const double bmax = std::max({gb[k00], gb[k10], gb[k01], gb[k11]});
-      if (nok == 4 && (amax < a_lo || amin > a_hi || bmax < b_lo || bmin > b_hi)) {
-        out[x] = static_cast<float>(bgv);  // off the paper entirely
-        continue;
-      }
-      // Board-unit change per pixel along u and v (mean of the two pixel edges).
-      const double dau = 0.5 * ((ga[k10] - ga[k00]) + (ga[k11] - ga[k01]));
-      const double dav = 0.5 * ((ga[k01] - ga[k00]) + (ga[k11] - ga[k10]));
-      const double dbu = 0.5 * ((gb[k10] - gb[k00]) + (gb[k11] - gb[k01]));
-      const double dbv = 0.5 * ((gb[k01] - gb[k00]) + (gb[k11] - gb[k10]));
-      const bool uniform = nok == 4 && std::floor(amin) == std::floor(amax) &&
-                           std::floor(bmin) == std::floor(bmax) &&
-                           std::floor(amin - a_lo) == std::floor(amax - a_lo) &&
-                           std::floor(bmin - b_lo) == std::floor(bmax - b_lo);
-      if (uniform) {
-        // No edge crosses the pixel: shade once at its centre (the filter is then exact).
-        const double a = 0.25 * (ga[k00] + ga[k10] + ga[k01] + ga[k11]);
-        const double b = 0.25 * (gb[k00] + gb[k10] + gb[k01] + gb[k11]);
-        out[x] = static_cast<float>(
-            shade(a, b, std::abs(dau) + std::abs(dav), std::abs(dbu) + std::abs(dbv), bgv));
-        continue;
-      }
-      // S x S samples, each box-filtered analytically over its own 1/S x 1/S footprint.
-      const double wa = (std::abs(dau) + std::abs(dav)) * inv_s;
-      const double wb = (std::abs(dbu) + std::abs(dbv)) * inv_s;
-      double sum = 0;
-      for (int j = 0; j < S; ++j) {
-        const double fy = (j + 0.5) * inv_s;
-        const double lx = (1 - fy) * nx[k00] + fy * nx[k01], rx = (1 - fy) * nx[k10] + fy * nx[k11];
-        const double ly = (1 - fy) * ny[k00] + fy * ny[k01], ry = (1 - fy) * ny[k10] + fy * ny[k11];
-        for (int i = 0; i < S; ++i) {
-          const double fx = (i + 0.5) * inv_s;
-          double a, b;
-          if (boardAt(lx + fx * (rx - lx), ly + fx * (ry - ly), &a, &b))
-            sum += shade(a, b, wa, wb, bgv);
-          else
-            sum += bgv;
-        }
-      }
-      out[x] = static_cast<float>(sum * inv_s * inv_s);
-    }
+    for (int x = 0; x < W; ++x) out[x] = shadePixel(x, y, bg_mean + bgrow[x]);
   }
+  return radiance;
+}
 
-  // Occluders: opaque, anti-aliased (8 fractional bits), in pixel space over the scene.
-  for (const Occluder& occ : options.occluders) {
+// Occluders: opaque, anti-aliased (8 fractional bits), in pixel space over the scene.
+void drawOccluders(const std::vector<Occluder>& occluders, cv::Mat& radiance) {
+  for (const Occluder& occ : occluders) {
     if (occ.polygon_px.size() < 3) continue;
     std::vector<cv::Point> pts;
     for (const auto& p : occ.polygon_px)
       pts.emplace_back(cvRound(p.x() * 256.0), cvRound(p.y() * 256.0));
-    cv::Mat mask(H, W, CV_8U, cv::Scalar(0));
+    cv::Mat mask(radiance.rows, radiance.cols, CV_8U, cv::Scalar(0));
     const cv::Point* polys[1] = {pts.data()};
     const int npts[1] = {static_cast<int>(pts.size())};
     cv::fillPoly(mask, polys, npts, 1, cv::Scalar(255), cv::LINE_AA, 8);
@@ -225,7 +305,10 @@ RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
     mask.convertTo(m, CV_32F, 1.0 / 255.0);
     radiance = radiance.mul(1.0 - m) + m * occ.grey;
   }
+}
 
+// The camera: exposure, optical blur, sensor noise, 8-bit quantisation.
+cv::Mat exposeAndQuantise(cv::Mat radiance, const RenderOptions& options) {
   radiance *= options.exposure;
   if (options.blur_sigma_px > 0) {
     const int half = std::max(1, static_cast<int>(std::ceil(3.5 * options.blur_sigma_px)));
@@ -233,19 +316,27 @@ RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
                      options.blur_sigma_px, options.blur_sigma_px, cv::BORDER_REFLECT);
   }
   if (options.noise_sigma_grey > 0) {
-    cv::Mat noise(H, W, CV_32F);
+    cv::Mat noise(radiance.rows, radiance.cols, CV_32F);
     cv::RNG rng(options.seed);
     rng.fill(noise, cv::RNG::NORMAL, 0.0, options.noise_sigma_grey);
     radiance += noise;
   }
-  radiance.convertTo(frame.image, CV_8U);  // rounds and saturates to [0, 255]
+  cv::Mat image;
+  radiance.convertTo(image, CV_8U);  // rounds and saturates to [0, 255]
+  return image;
+}
 
-  // Truth: exact projections, visibility.
+// Truth: exact projections of every target point, and which of them are visible (on the
+// printed side, inside the image by a margin, under no occluder).
+void projectTruth(const CameraIntrinsics& camera, const Target& target,
+                  const Eigen::Isometry3d& cam_from_target, bool front,
+                  const std::vector<Occluder>& occluders, RenderedFrame& frame) {
+  const int W = camera.width, H = camera.height;
   const int n = target.numPoints();
   frame.truth_uv.resize(n);
   frame.visible.assign(n, false);
   std::vector<std::vector<cv::Point2f>> polys;
-  for (const Occluder& occ : options.occluders) {
+  for (const Occluder& occ : occluders) {
     if (occ.polygon_px.size() < 3) continue;
     polys.emplace_back();
     for (const auto& p : occ.polygon_px) polys.back().emplace_back(p.x(), p.y());
@@ -264,6 +355,18 @@ RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
       if (cv::pointPolygonTest(poly, cv::Point2f(uv.x(), uv.y()), false) >= 0) hidden = true;
     frame.visible[id] = !hidden;
   }
+}
+
+}  // namespace
+
+RenderedFrame renderTarget(const CameraIntrinsics& camera, const Target& target,
+                           const Eigen::Isometry3d& cam_from_target, const RenderOptions& options) {
+  const BoardPlane plane(cam_from_target, target.square_mm);
+  cv::Mat radiance = sceneRadiance(camera, target, plane, options);
+  drawOccluders(options.occluders, radiance);
+  RenderedFrame frame;
+  frame.image = exposeAndQuantise(std::move(radiance), options);
+  projectTruth(camera, target, cam_from_target, plane.frontFacing(), options.occluders, frame);
   return frame;
 }
 
