@@ -32,6 +32,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
+add_subdirectory(base)
 add_subdirectory(vision)
 add_subdirectory(io)
 add_subdirectory(cli)

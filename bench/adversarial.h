@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "gonio/base/units.h"
 #include "gonio/cli/scenes.h"
 #include "gonio/io/target_file.h"
 #include "gonio/vision/render.h"
@@ -25,10 +26,10 @@
 namespace gonio::bench {
 
 namespace fs = std::filesystem;
+using gonio::base::kDeg;
 using gonio::cli::ScenePreset;
 using gonio::vision::CameraIntrinsics;
 using gonio::vision::Target;
-constexpr double kDeg = M_PI / 180.0;
 
 // Statuses a frame may get (issue 6 names; `no_target` = no board in the frame).
 inline const char* const kRefusedAny =

@@ -11,7 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
+#include <cstdlib>
 #include <functional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "gonio/base/clock.h"
 #include "gonio/vision/corner_detect.h"
 #include "gonio/vision/render.h"
 
@@ -151,14 +152,6 @@ std::vector<Eigen::Vector2d> toEigen(const std::vector<cv::Point2f>& p) {
   return o;
 }
 
-// CPU time of this thread: the figure that matters on a loaded 2-core machine, where
-// wall time also counts the other processes' slices.
-double threadCpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -251,11 +244,13 @@ void accuracyTables(int n) {
 std::pair<double, double> timeIt(int reps, const std::function<void()>& f) {
   std::vector<double> wall, cpu;
   for (int i = 0; i < reps; ++i) {
-    const double c0 = threadCpuMs();
+    // Thread CPU time too: on a loaded 2-core machine wall time also counts the other
+    // processes' slices.
+    const std::int64_t c0 = gonio::base::threadCpuNs();
     const auto t0 = Clock::now();
     f();
     wall.push_back(msSince(t0));
-    cpu.push_back(threadCpuMs() - c0);
+    cpu.push_back(static_cast<double>(gonio::base::threadCpuNs() - c0) * 1e-6);
   }
   return std::pair{median(wall), median(cpu)};
 }
@@ -289,9 +284,16 @@ void speedTable() {
 
 const char* const kPhotos[] = {"01", "02", "03", "04", "05", "06", "07",
                                "08", "09", "11", "12", "13", "14"};
+// The photographs travel with the source tree; a missing one is an error, not a skipped row.
 cv::Mat photo(const char* n) {
-  return cv::imread(std::string(GONIO_SOURCE_DIR) + "/tests/data/opencv-left/left" + n + ".jpg",
-                    cv::IMREAD_GRAYSCALE);
+  const std::string path =
+      std::string(GONIO_SOURCE_DIR) + "/tests/data/opencv-left/left" + n + ".jpg";
+  cv::Mat g = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (g.empty()) {
+    std::fprintf(stderr, "corner_accuracy: cannot read the photograph %s\n", path.c_str());
+    std::exit(1);
+  }
+  return g;
 }
 
 // Real photos: cluttered lab scenes (OpenCV's left01..14), where most of the time goes

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "gonio/base/units.h"
 #include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/axis_calibration.h"
@@ -27,7 +28,7 @@ using namespace gonio::vision;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 constexpr int kN = 20;
 // The gate a user would set for "never more than 0.5 deg off": sigma <= 0.5 / 4.
 constexpr double kGateDeg = 0.5 / 4;  // 9 intrinsics + 10 p_out + theta

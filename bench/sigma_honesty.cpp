@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "gonio/base/units.h"
 #include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/axis_calibration.h"
@@ -38,7 +39,7 @@ using namespace gonio::vision;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 struct Args {
   int seeds = 4;    // calibrations per image configuration

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <random>
 
+#include "gonio/base/units.h"
 #include "gonio/cli/scenes.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/axis_calibration.h"
@@ -22,7 +23,7 @@ using namespace gonio::vision;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 AxisCalibration scene(int width, int height) {
   auto s = cli::makeScene("dong", cli::nominalTarget(), "mild", width, height);

@@ -12,7 +12,6 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <sys/socket.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,6 +23,7 @@
 #include <thread>
 #include <vector>
 
+#include "gonio/base/clock.h"
 #include "gonio/bus/modbus/modbus_server.h"
 
 namespace gm = gonio::bus::modbus;
@@ -31,17 +31,11 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::int64_t monoNowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
 gonio::bus::Measurement sample(std::uint32_t k) {
   gonio::bus::Measurement m;
   m.counter = k;
   m.sequence = k;
-  m.t_capture_mono_ns = monoNowNs();
+  m.t_capture_mono_ns = gonio::base::monotonicNs();
   m.t_result_mono_ns = m.t_capture_mono_ns;
   m.valid = true;
   m.status = gonio::bus::kStatusOk;
@@ -185,7 +179,7 @@ int main(int argc, char** argv) {
     std::vector<std::int64_t> t_publish(1 << 16, 0);
     std::thread writer([&] {
       for (std::uint32_t k = 1; k < t_publish.size() && !done.load(); ++k) {
-        t_publish[k] = monoNowNs();
+        t_publish[k] = gonio::base::monotonicNs();
         server.update(sample(k));
         published = k;
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -197,7 +191,7 @@ int main(int argc, char** argv) {
     const auto end = Clock::now() + std::chrono::duration<double>(seconds);
     for (std::uint16_t tid = 0; Clock::now() < end; ++tid) {
       const std::uint32_t k = readBlock(fd, tid);
-      const std::int64_t now = monoNowNs();
+      const std::int64_t now = gonio::base::monotonicNs();
       if (k != last && k > 0 && k < t_publish.size()) seen_ms.push_back((now - t_publish[k]) / 1e6);
       last = k;
       std::this_thread::sleep_for(std::chrono::milliseconds(1));

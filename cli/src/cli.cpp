@@ -13,6 +13,7 @@
 #include <optional>
 #include <sstream>
 
+#include "gonio/base/units.h"
 #include "gonio/cli/report.h"
 #include "gonio/cli/simulate.h"
 #include "gonio/io/calibration_file.h"
@@ -37,7 +38,7 @@ using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kRadToDeg = 180.0 / M_PI;
+using gonio::base::kRadToDeg;
 
 // stderr: progress (one line per item, or one \r-updated line on a tty),
 // warnings and the error line.

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "gonio/base/units.h"
+
 namespace gonio::cli {
 
 using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
@@ -9,7 +11,7 @@ using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 namespace {
 
 using Eigen::Vector3d;
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 Eigen::Matrix3d Rx(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitX()).toRotationMatrix(); }
 

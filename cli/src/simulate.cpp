@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
+#include "gonio/base/units.h"
 #include "gonio/io/atomic_file.h"
 #include "gonio/io/calibration_file.h"
 #include "gonio/io/csv_files.h"
@@ -20,7 +21,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 bool insidePolygon(const Eigen::Vector2d& p, const std::vector<Eigen::Vector2d>& poly) {
   bool in = false;

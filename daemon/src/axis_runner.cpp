@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "gonio/base/units.h"
 #include "gonio/daemon/clock.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/rate_filter.h"
@@ -12,7 +13,7 @@
 namespace gonio::daemon {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 std::uint16_t statusBits(vision::AngleStatus s) {
   using vision::AngleStatus;

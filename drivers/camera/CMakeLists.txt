@@ -18,6 +18,6 @@ add_library(gonio_camera STATIC
 add_library(gonio::camera ALIAS gonio_camera)
 target_include_directories(gonio_camera PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gonio_camera
-  PUBLIC gonio::vision opencv_core
+  PUBLIC gonio::base gonio::vision opencv_core
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
 target_compile_features(gonio_camera PUBLIC cxx_std_20)

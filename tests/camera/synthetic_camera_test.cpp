@@ -7,6 +7,7 @@
 #include <set>
 
 #include "camera_test_util.h"
+#include "gonio/base/units.h"
 #include "gonio/camera/factory.h"
 #include "gonio/vision/corner_detect.h"
 #include "gonio/vision/render.h"
@@ -17,7 +18,7 @@ using std::chrono::milliseconds;
 
 namespace {
 
-constexpr double kRadPerDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 std::vector<Frame> grab(Camera& cam, int n) {
   std::vector<Frame> frames;
@@ -35,7 +36,7 @@ gonio::vision::RenderedFrame renderAt(const CameraConfig& c, double angle_deg, s
   gonio::vision::RenderOptions o = c.synthetic.render;
   o.seed = seed;
   return gonio::vision::renderTarget(c.synthetic.camera, c.synthetic.target,
-                                     c.synthetic.axis.camFromTarget(angle_deg * kRadPerDeg), o);
+                                     c.synthetic.axis.camFromTarget(angle_deg * kDeg), o);
 }
 
 }  // namespace

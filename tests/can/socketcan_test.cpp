@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "gonio/base/clock.h"
 #include "gonio/bus/can/candump_log.h"
 #include "gonio/bus/can/encoder.h"
 
@@ -35,12 +36,6 @@ namespace gonio::bus::can {
 namespace {
 
 constexpr const char* kIf = "vcan0";
-
-std::int64_t wallNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
 
 int sh(const std::string& cmd) {
   const int rc = std::system(cmd.c_str());
@@ -139,7 +134,7 @@ Measurement sample(int i) {
   m.rate_deg_s = 0.5 * i;
   m.sigma_deg = 0.001;
   m.points = 48;
-  m.t_capture_wall_ns = wallNs();
+  m.t_capture_wall_ns = base::realtimeNs();
   m.t_capture_mono_ns = 1000;
   m.t_result_mono_ns = 1000 + 1'500'000;
   return m;
@@ -226,10 +221,10 @@ TEST(SocketCan, CommandFromCansendArrivesWithKernelTimestamp) {
   auto t = openVcan(sc);
   ASSERT_TRUE(t);
   ASSERT_GE(t->receiveFd(), 0);
-  const std::int64_t before = wallNs();
+  const std::int64_t before = base::realtimeNs();
   // A frame outside the filter first, then a tare of axis 1 to 12.5 deg.
   ASSERT_EQ(sh("cansend vcan0 123#1122 && cansend vcan0 138#01FE48E80100"), 0);
-  const std::int64_t after = wallNs();
+  const std::int64_t after = base::realtimeNs();
   pollfd p{t->receiveFd(), POLLIN, 0};
   ASSERT_EQ(poll(&p, 1, 5000), 1) << "no command frame received";
   auto rx = t->receive();

@@ -10,7 +10,6 @@
 //   quit (or end of input)
 // --changing HZ adds a thread publishing a sine on every axis at HZ.
 #include <poll.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -23,17 +22,12 @@
 #include <string>
 #include <thread>
 
+#include "gonio/base/clock.h"
 #include "gonio/bus/modbus/modbus_server.h"
 
 namespace gm = gonio::bus::modbus;
 
 namespace {
-
-std::int64_t nowNs(clockid_t clock) {
-  timespec ts{};
-  clock_gettime(clock, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 int usage(const char* why) {
   std::fprintf(stderr,
@@ -102,8 +96,8 @@ int main(int argc, char** argv) {
           m.axis = axis;
           m.sequence = k;
           m.counter = k;
-          m.t_capture_mono_ns = nowNs(CLOCK_MONOTONIC);
-          m.t_capture_wall_ns = nowNs(CLOCK_REALTIME);
+          m.t_capture_mono_ns = gonio::base::monotonicNs();
+          m.t_capture_wall_ns = gonio::base::realtimeNs();
           m.t_result_mono_ns = m.t_capture_mono_ns;
           m.angle_deg = 30.0 * std::sin(0.01 * k) + axis;
           m.rate_deg_s = 30.0 * 0.01 * changing_hz * std::cos(0.01 * k);
@@ -147,8 +141,8 @@ int main(int argc, char** argv) {
             m.points >> m.status >> valid >> rate_valid;
         m.valid = valid != 0;
         m.rate_valid = rate_valid != 0;
-        m.t_capture_mono_ns = nowNs(CLOCK_MONOTONIC);
-        m.t_capture_wall_ns = nowNs(CLOCK_REALTIME);
+        m.t_capture_mono_ns = gonio::base::monotonicNs();
+        m.t_capture_wall_ns = gonio::base::realtimeNs();
         m.t_result_mono_ns = m.t_capture_mono_ns;
         if (!line)
           std::printf(

@@ -7,7 +7,6 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "gonio/base/clock.h"
 #include "gonio/bus/modbus/modbus_server.h"
 
 namespace gm = gonio::bus::modbus;
@@ -27,12 +27,6 @@ using gm::WordOrder;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-std::int64_t monoNowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 gm::ModbusServerConfig tcpConfig() {
   gm::ModbusServerConfig c;
@@ -45,7 +39,7 @@ gonio::bus::Measurement sample(int axis, std::uint32_t k) {
   m.axis = axis;
   m.sequence = 1000 + k;
   m.counter = k;
-  m.t_capture_mono_ns = monoNowNs();
+  m.t_capture_mono_ns = gonio::base::monotonicNs();
   m.t_capture_wall_ns = 1765000000000000000 + k;
   m.t_result_mono_ns = m.t_capture_mono_ns;
   m.valid = true;

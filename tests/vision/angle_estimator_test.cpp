@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <random>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/axis_calibration.h"
 #include "synthetic.h"
 
@@ -15,7 +16,7 @@ using gonio::test::Scene;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 // Image points of the target at theta with noise, in shuffled order (the
 // estimator gets no ids), dropping those `keep` rejects.

@@ -10,6 +10,7 @@
 #include <limits>
 #include <random>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/axis_calibration.h"
 #include "synthetic.h"
@@ -18,7 +19,7 @@ using namespace gonio::vision;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 std::vector<Eigen::Vector2d> noisyShuffled(const AxisCalibration& c, double theta, double sigma,
                                            std::mt19937_64& rng) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "gonio/base/units.h"
 #include "synthetic.h"
 
 using namespace gonio::vision;
@@ -10,7 +11,7 @@ using gonio::test::Scene;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 std::vector<LabeledView> sequence(const Scene& s, const std::vector<double>& angles_deg,
                                   double sigma, uint64_t seed) {

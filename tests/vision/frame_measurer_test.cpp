@@ -6,6 +6,7 @@
 
 #include <random>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/render.h"
 #include "synthetic.h"
 
@@ -14,7 +15,7 @@ using gonio::test::projectAll;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 cv::Mat render(const AxisCalibration& c, double deg, int seed = 1,
                const CameraIntrinsics* camera = nullptr) {

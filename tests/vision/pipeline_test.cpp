@@ -5,6 +5,7 @@
 
 #include <random>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/angle_estimator.h"
 #include "gonio/vision/axis_calibration.h"
 #include "gonio/vision/corner_detect.h"
@@ -15,7 +16,7 @@ using namespace gonio::vision;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 struct Outcome {
   int unoccluded = 0, unoccluded_ok = 0, occluded = 0, occluded_ok = 0;

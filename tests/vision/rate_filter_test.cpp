@@ -9,11 +9,13 @@
 #include <cmath>
 #include <random>
 
+#include "gonio/base/units.h"
+
 using namespace gonio::vision;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 constexpr double kFps = 30;
 constexpr double kSigma = 0.003 * kDeg;  // a tracked answer's sigma (bench/README.md)
 

@@ -2,6 +2,7 @@
 
 #include <random>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/rate_filter.h"
 #include "gonio/vision/render.h"
@@ -10,7 +11,7 @@
 using namespace gonio::vision;
 
 namespace {
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 }
 
 TEST(RateFilter, RateNoiseFarBelowFrameDifferencingOnASine) {

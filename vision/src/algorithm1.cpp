@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/angle_estimator.h"
 
 namespace gonio::vision {
@@ -20,7 +21,7 @@ struct AngleEstimator::Candidate {
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 constexpr int kBins = 361;  // Dong 2015, Algorithm 1: bin k <-> (k - 181) deg, k = 1..361
 
 double angleDistance(double a, double b) { return std::abs(wrapAngle(a - b)); }

@@ -7,13 +7,14 @@
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/angle_sigma.h"
 #include "gonio/vision/covariance.h"
 
 namespace gonio::vision {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 // Circular distance between two angles (radians), in [0, pi].
 double angleDistance(double a, double b) { return std::abs(wrapAngle(a - b)); }

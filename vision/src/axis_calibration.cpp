@@ -9,12 +9,13 @@
 #include <opencv2/calib3d.hpp>
 #include <sstream>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/covariance.h"
 
 namespace gonio::vision {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d S;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "gonio/base/units.h"
+
 namespace gonio::vision {
 
 Eigen::Matrix3d rotationFromRvec(const Eigen::Vector3d& rvec) {
@@ -68,7 +70,7 @@ AxisModel flippedAxisDirection(const AxisModel& m) {
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 // The in-image-plane decision value: a's component along the image's up-right
 // diagonal (x right, y down); the tie (exactly on the diagonal) goes right.

@@ -8,7 +8,7 @@ add_library(gonio_can STATIC
   src/socketcan.cpp)
 add_library(gonio::can ALIAS gonio_can)
 target_include_directories(gonio_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(gonio_can PUBLIC gonio::bus)
+target_link_libraries(gonio_can PUBLIC gonio::base gonio::bus)
 target_compile_features(gonio_can PUBLIC cxx_std_20)
 
 add_executable(gonio-can-dbc tools/can_dbc_main.cpp)

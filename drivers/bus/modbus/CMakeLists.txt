@@ -12,4 +12,4 @@ add_library(gonio_modbus STATIC
   src/modbus_server.cpp)
 add_library(gonio::modbus ALIAS gonio_modbus)
 target_include_directories(gonio_modbus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(gonio_modbus PUBLIC gonio::bus Threads::Threads PRIVATE PkgConfig::LIBMODBUS)
+target_link_libraries(gonio_modbus PUBLIC gonio::base gonio::bus Threads::Threads PRIVATE PkgConfig::LIBMODBUS)

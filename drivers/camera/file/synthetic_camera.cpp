@@ -4,12 +4,13 @@
 #include <cmath>
 #include <thread>
 
+#include "gonio/base/units.h"
 #include "gonio/vision/render.h"
 
 namespace gonio::camera {
 
 namespace {
-constexpr double kRadPerDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 constexpr std::size_t kMaxRingRenderThreads = 4;  // ring pre-render in start()
 }  // namespace
 
@@ -17,8 +18,7 @@ cv::Mat SyntheticCamera::render(double angle_deg, std::uint64_t seed) const {
   const SyntheticConfig& s = config_.synthetic;
   vision::RenderOptions options = s.render;
   options.seed = seed;
-  return vision::renderTarget(s.camera, s.target, s.axis.camFromTarget(angle_deg * kRadPerDeg),
-                              options)
+  return vision::renderTarget(s.camera, s.target, s.axis.camFromTarget(angle_deg * kDeg), options)
       .image;
 }
 

@@ -1,16 +1,13 @@
-// goniod's one time type: nanoseconds of a named clock (CLOCK_MONOTONIC).
+// goniod's one time type: nanoseconds of CLOCK_MONOTONIC. The clock is
+// gonio/base/clock.h's; monoNs() is the name goniod's code reads it by.
 #pragma once
-
-#include <time.h>
 
 #include <cstdint>
 
+#include "gonio/base/clock.h"
+
 namespace gonio::daemon {
 
-inline std::int64_t monoNs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
+inline std::int64_t monoNs() { return base::monotonicNs(); }
 
 }  // namespace gonio::daemon

@@ -7,18 +7,10 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
+
+#include "gonio/base/clock.h"
 
 namespace gonio::bus::can {
-namespace {
-
-std::int64_t nowNs(clockid_t clock) {
-  timespec ts{};
-  clock_gettime(clock, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
-
-}  // namespace
 
 const char* toString(BusState state) {
   switch (state) {
@@ -87,7 +79,7 @@ std::unique_ptr<CandumpLogWriter> CandumpLogWriter::open(const CandumpLogConfig&
   if (!config.append) fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_APPEND);
   struct stat st {};
   const std::uint64_t size = fstat(fd, &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
-  if (!clock) clock = [] { return nowNs(CLOCK_REALTIME); };
+  if (!clock) clock = [] { return base::realtimeNs(); };
   return std::unique_ptr<CandumpLogWriter>(
       new CandumpLogWriter(config, fd, size, std::move(clock)));
 }
@@ -98,7 +90,7 @@ CandumpLogWriter::CandumpLogWriter(const CandumpLogConfig& config, int fd, std::
       fd_(fd),
       size_(size),
       clock_(std::move(clock)),
-      last_sync_ns_(nowNs(CLOCK_MONOTONIC)) {}
+      last_sync_ns_(base::monotonicNs()) {}
 
 CandumpLogWriter::~CandumpLogWriter() {
   if (fd_ >= 0) {
@@ -146,7 +138,7 @@ WriteResult CandumpLogWriter::write(const CanFrame& frame) {
   dirty_ = true;
   ++counters_.frames_written;
   if (config_.sync_interval_ms > 0) {
-    const std::int64_t now = nowNs(CLOCK_MONOTONIC);
+    const std::int64_t now = base::monotonicNs();
     if (now - last_sync_ns_ >= std::int64_t{config_.sync_interval_ms} * 1000000) {
       fdatasync(fd_);
       last_sync_ns_ = now;

@@ -14,20 +14,10 @@
 #include <cstring>
 #include <ctime>
 
+#include "gonio/base/clock.h"
+
 namespace gonio::bus::can {
 namespace {
-
-std::int64_t monoNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
-
-std::int64_t wallNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return std::int64_t{ts.tv_sec} * 1000000000 + ts.tv_nsec;
-}
 
 timespec toTimespec(std::int64_t ns) {
   return timespec{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};
@@ -124,7 +114,7 @@ bool SocketCanTransport::openSocket(std::string* error) {
   need_reopen_ = false;
   state_ = BusState::kActive;
   applyFlags(interfaceFlags());
-  next_probe_ns_ = monoNs() + std::int64_t{config_.probe_interval_ms} * 1000000;
+  next_probe_ns_ = base::monotonicNs() + std::int64_t{config_.probe_interval_ms} * 1000000;
   return true;
 }
 
@@ -143,7 +133,7 @@ void SocketCanTransport::enterDown(const std::string& why, bool reopen) {
     need_reopen_ = true;
     closeSocket();
   }
-  next_probe_ns_ = monoNs() + std::int64_t{config_.probe_interval_ms} * 1000000;
+  next_probe_ns_ = base::monotonicNs() + std::int64_t{config_.probe_interval_ms} * 1000000;
 }
 
 void SocketCanTransport::probe(std::int64_t now_ns) {
@@ -189,7 +179,7 @@ void SocketCanTransport::applyFlags(Flags flags) {
 }
 
 WriteResult SocketCanTransport::write(const CanFrame& frame) {
-  std::int64_t now = monoNs();
+  std::int64_t now = base::monotonicNs();
   // Also while active: a controller can lose its carrier without an error
   // frame reaching us (the daemon may not drain receive() in time), and a
   // carrier-less interface swallows frames silently.
@@ -215,7 +205,7 @@ WriteResult SocketCanTransport::write(const CanFrame& frame) {
     const int e = n < 0 ? errno : EIO;
     if (e == EINTR) continue;
     if (e == EAGAIN || e == ENOBUFS) {
-      now = monoNs();
+      now = base::monotonicNs();
       const std::int64_t left = deadline - now;
       // After a drop, frames written right behind it (the rest of a publish,
       // other axes) try once without waiting: the budget bounds the caller's
@@ -286,7 +276,7 @@ void SocketCanTransport::handleErrorFrame(std::uint32_t can_id, const std::uint8
 }
 
 std::optional<ReceivedCanFrame> SocketCanTransport::receive() {
-  const std::int64_t now = monoNs();
+  const std::int64_t now = base::monotonicNs();
   if ((state_ == BusState::kDown || state_ == BusState::kBusOff) && now >= next_probe_ns_)
     probe(now);
   if (fd_ < 0) return std::nullopt;
@@ -337,7 +327,7 @@ std::optional<ReceivedCanFrame> SocketCanTransport::receive() {
       continue;
     }
     if (cf.can_id & CAN_RTR_FLAG) continue;
-    if (!rx.kernel_timestamp) rx.t_rx_wall_ns = wallNs();
+    if (!rx.kernel_timestamp) rx.t_rx_wall_ns = base::realtimeNs();
     rx.frame.extended = (cf.can_id & CAN_EFF_FLAG) != 0;
     rx.frame.id = cf.can_id & (rx.frame.extended ? CAN_EFF_MASK : CAN_SFF_MASK);
     rx.frame.dlc = std::min<std::uint8_t>(cf.len, 8);

@@ -7,7 +7,6 @@
 #include <poll.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,16 +19,11 @@
 #include <mutex>
 #include <thread>
 
+#include "gonio/base/clock.h"
 #include "gonio/bus/modbus/request.h"
 
 namespace gonio::bus::modbus {
 namespace {
-
-std::int64_t monoNowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 std::string errnoText(const std::string& what) { return what + ": " + std::strerror(errno); }
 
@@ -47,7 +41,7 @@ class AxisSlot {
     }
     std::atomic_thread_fence(std::memory_order_release);
     const std::int64_t t_update =
-        (m.t_capture_mono_ns == 0 && m.t_result_mono_ns == 0) ? monoNowNs() : 0;
+        (m.t_capture_mono_ns == 0 && m.t_result_mono_ns == 0) ? base::monotonicNs() : 0;
     const auto u = [](std::int64_t v) { return static_cast<std::uint64_t>(v); };
     w_[0].store(m.sequence, std::memory_order_relaxed);
     w_[1].store(std::uint64_t{m.counter} | (std::uint64_t{m.points} << 32) |
@@ -205,7 +199,7 @@ struct ModbusServer::Impl {
 
   // Refreshes both register tables from the slots (read time: the age).
   void refreshImage() {
-    const std::int64_t now = monoNowNs();
+    const std::int64_t now = base::monotonicNs();
     std::vector<AxisSnapshot> snaps(static_cast<std::size_t>(num_axes));
     {
       std::lock_guard<std::mutex> l(settings_mu);
@@ -374,7 +368,7 @@ struct ModbusServer::Impl {
     const std::int64_t request_ns = std::int64_t{config.request_timeout_ms} * 1000000;
     const std::int64_t idle_ns = std::int64_t{config.idle_timeout_ms} * 1000000;
     while (!stopping.load()) {
-      std::int64_t now = monoNowNs();
+      std::int64_t now = base::monotonicNs();
       std::int64_t next = now + 1000000000;  // wake at least once a second
       for (const Client& c : clients) {
         if (c.partial_since_ns != 0) next = std::min(next, c.partial_since_ns + request_ns);
@@ -392,7 +386,7 @@ struct ModbusServer::Impl {
         break;
       }
       if (stopping.load()) break;
-      now = monoNowNs();
+      now = base::monotonicNs();
       for (std::size_t i = 0; i < clients.size(); ++i)
         if (pfds[i + 2].revents != 0) serviceClient(clients[i], now);
       if (pfds[1].revents & POLLIN) acceptAll(clients, now);
