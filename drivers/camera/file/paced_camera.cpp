@@ -1,19 +1,14 @@
 #include "paced_camera.h"
 
-#include <time.h>
-
 #include <cmath>
 #include <limits>
+#include <utility>
+
+#include "gonio/base/clock.h"
 
 namespace gonio::camera {
 
 namespace {
-
-std::int64_t clockNs(clockid_t id) {
-  timespec ts{};
-  clock_gettime(id, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 // steady_clock is CLOCK_MONOTONIC in libstdc++: waits and stamps share one clock.
 std::chrono::steady_clock::time_point steadyAt(std::int64_t t_mono_ns) {
@@ -23,9 +18,6 @@ std::chrono::steady_clock::time_point steadyAt(std::int64_t t_mono_ns) {
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
 }  // namespace
-
-std::int64_t monotonicNowNs() { return clockNs(CLOCK_MONOTONIC); }
-std::int64_t wallNowNs() { return clockNs(CLOCK_REALTIME); }
 
 PacedCamera::PacedCamera(const CameraConfig& config) : config_(config) {}
 
@@ -47,8 +39,8 @@ bool PacedCamera::start() {
     error_ = why;
     return false;
   }
-  start_mono_ns_ = monotonicNowNs();
-  start_wall_ns_ = wallNowNs();
+  start_mono_ns_ = base::monotonicNs();
+  start_wall_ns_ = base::realtimeNs();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     running_ = true;
@@ -106,55 +98,91 @@ void PacedCamera::push(std::unique_lock<std::mutex>&, Entry entry) {
   frame_ready_.notify_one();
 }
 
-void PacedCamera::captureLoop() {
-  const bool paced = !config_.as_fast_as_possible;
-  const double period_ns = paced ? 1e9 / config_.fps : 0.0;
-  const FaultInjection& faults = config_.faults;
-  const std::int64_t stall_begin =
-      faults.stall_at_s ? start_mono_ns_ + std::llround(*faults.stall_at_s * 1e9) : kNever;
-  const std::int64_t stall_end =
-      faults.stall_at_s ? stall_begin + std::llround(faults.stall_for_s * 1e9) : kNever;
-  auto due = [&](std::int64_t k) {
-    return start_mono_ns_ +
-           static_cast<std::int64_t>(std::llround(static_cast<double>(k) * period_ns));
-  };
+// When frames are due and when the injected stall (if any) keeps the camera dark.
+struct PacedCamera::Schedule {
+  bool paced = false;
+  double period_ns = 0.0;
+  std::int64_t start_ns = 0;
+  std::int64_t stall_begin = kNever, stall_end = kNever;
+
+  Schedule(const CameraConfig& config, std::int64_t start_mono_ns)
+      : paced(!config.as_fast_as_possible),
+        period_ns(paced ? 1e9 / config.fps : 0.0),
+        start_ns(start_mono_ns) {
+    const FaultInjection& faults = config.faults;
+    if (faults.stall_at_s) {
+      stall_begin = start_ns + std::llround(*faults.stall_at_s * 1e9);
+      stall_end = stall_begin + std::llround(faults.stall_for_s * 1e9);
+    }
+  }
+  std::int64_t due(std::int64_t k) const {
+    return start_ns + static_cast<std::int64_t>(std::llround(static_cast<double>(k) * period_ns));
+  }
   // The first frame index due at or after t.
-  auto firstAtOrAfter = [&](std::int64_t t) {
-    std::int64_t k = static_cast<std::int64_t>(std::ceil((t - start_mono_ns_) / period_ns));
+  std::int64_t firstAtOrAfter(std::int64_t t) const {
+    std::int64_t k = static_cast<std::int64_t>(std::ceil((t - start_ns) / period_ns));
     while (k > 0 && due(k - 1) >= t) --k;  // rounding of the division
     while (due(k) < t) ++k;
     return k;
-  };
+  }
+  bool stalled(std::int64_t t) const { return t >= stall_begin && t < stall_end; }
+};
 
+std::int64_t PacedCamera::nextPacedFrame(const Schedule& schedule, std::int64_t k) {
+  // A frame time less than half a period past is still served (late);
+  // the thread is never exactly on time, not even for frame 0.
+  const std::int64_t first = schedule.firstAtOrAfter(
+      base::monotonicNs() - static_cast<std::int64_t>(schedule.period_ns / 2));
+  if (first > k) {  // making the last frame took longer than a period
+    stats_.frames_missed += static_cast<std::uint64_t>(first - k);
+    k = first;
+  }
+  if (schedule.stalled(schedule.due(k))) {
+    const std::int64_t after = schedule.firstAtOrAfter(schedule.stall_end);
+    stats_.frames_missed += static_cast<std::uint64_t>(after - k);
+    k = after;
+  }
+  return k;
+}
+
+bool PacedCamera::waitForRoom(std::unique_lock<std::mutex>& lock, const Schedule& schedule,
+                              std::int64_t* t) {
+  room_or_stop_.wait(
+      lock, [&] { return stopping_ || static_cast<int>(buffer_.size()) < config_.buffer_frames; });
+  if (stopping_) return false;
+  *t = base::monotonicNs();
+  if (schedule.stalled(*t)) {
+    if (!waitUntil(lock, schedule.stall_end)) return false;
+    *t = base::monotonicNs();
+  }
+  return true;
+}
+
+PacedCamera::Entry PacedCamera::stamped(Shot shot) const {
+  Entry e;
+  e.frame.image = std::move(shot.image);
+  e.frame.truth_angle_deg = shot.truth_angle_deg;
+  if (shot.capture_mono_ns) {
+    e.frame.t_capture_mono_ns = *shot.capture_mono_ns;
+    e.frame.t_capture_wall_ns = start_wall_ns_ + (*shot.capture_mono_ns - start_mono_ns_);
+  } else {
+    e.frame.t_capture_mono_ns = base::monotonicNs();
+    e.frame.t_capture_wall_ns = base::realtimeNs();
+  }
+  return e;
+}
+
+void PacedCamera::captureLoop() {
+  const Schedule schedule(config_, start_mono_ns_);
   std::int64_t k = 0;  // next frame index (paced)
   std::unique_lock<std::mutex> lock(mutex_);
   while (!stopping_) {
     std::int64_t t;
-    if (paced) {
-      // A frame time less than half a period past is still served (late);
-      // the thread is never exactly on time, not even for frame 0.
-      const std::int64_t first =
-          firstAtOrAfter(monotonicNowNs() - static_cast<std::int64_t>(period_ns / 2));
-      if (first > k) {  // making the last frame took longer than a period
-        stats_.frames_missed += static_cast<std::uint64_t>(first - k);
-        k = first;
-      }
-      if (due(k) >= stall_begin && due(k) < stall_end) {
-        const std::int64_t after = firstAtOrAfter(stall_end);
-        stats_.frames_missed += static_cast<std::uint64_t>(after - k);
-        k = after;
-      }
-      t = due(k);
-    } else {
-      room_or_stop_.wait(lock, [&] {
-        return stopping_ || static_cast<int>(buffer_.size()) < config_.buffer_frames;
-      });
-      if (stopping_) break;
-      t = monotonicNowNs();
-      if (t >= stall_begin && t < stall_end) {
-        if (!waitUntil(lock, stall_end)) break;
-        t = monotonicNowNs();
-      }
+    if (schedule.paced) {
+      k = nextPacedFrame(schedule, k);
+      t = schedule.due(k);
+    } else if (!waitForRoom(lock, schedule, &t)) {
+      break;
     }
 
     Shot shot;
@@ -170,30 +198,18 @@ void PacedCamera::captureLoop() {
       push(lock, std::move(marker));
       break;
     }
-    if (paced && !waitUntil(lock, t)) break;
+    if (schedule.paced && !waitUntil(lock, t)) break;
     // Late wake-ups (a loaded machine) can land in a stall: nothing is captured
     // during it. A frame of a past instant is lost; any other waits for the end.
-    const std::int64_t now = monotonicNowNs();
-    if (now >= stall_begin && now < stall_end) {
+    if (schedule.stalled(base::monotonicNs())) {
       if (shot.capture_mono_ns) {
         ++stats_.frames_missed;
         ++k;
         continue;
       }
-      if (!waitUntil(lock, stall_end)) break;
+      if (!waitUntil(lock, schedule.stall_end)) break;
     }
-
-    Entry e;
-    e.frame.image = std::move(shot.image);
-    e.frame.truth_angle_deg = shot.truth_angle_deg;
-    if (shot.capture_mono_ns) {
-      e.frame.t_capture_mono_ns = *shot.capture_mono_ns;
-      e.frame.t_capture_wall_ns = start_wall_ns_ + (*shot.capture_mono_ns - start_mono_ns_);
-    } else {
-      e.frame.t_capture_mono_ns = monotonicNowNs();
-      e.frame.t_capture_wall_ns = wallNowNs();
-    }
-    push(lock, std::move(e));
+    push(lock, stamped(std::move(shot)));
     ++k;
   }
 }

@@ -30,9 +30,6 @@
 
 namespace gonio::camera {
 
-std::int64_t monotonicNowNs();  // CLOCK_MONOTONIC
-std::int64_t wallNowNs();       // CLOCK_REALTIME
-
 class PacedCamera : public Camera {
  public:
   ~PacedCamera() override;
@@ -79,7 +76,16 @@ class PacedCamera : public Camera {
     Frame frame;
     std::string error;
   };
+  struct Schedule;
   void captureLoop();
+  // The next paced frame index from k, counting the frame times skipped (too late, or
+  // in the stall) as missed. Lock held.
+  std::int64_t nextPacedFrame(const Schedule& schedule, std::int64_t k);
+  // As fast as possible: waits for buffer room and past any stall; sets *t to the frame's
+  // time (now). False on stop. Lock held.
+  bool waitForRoom(std::unique_lock<std::mutex>& lock, const Schedule& schedule, std::int64_t* t);
+  // The buffer entry for a shot, stamped with its capture times.
+  Entry stamped(Shot shot) const;
   // Waits until `t` (monotonic ns) or stop; false on stop. Lock held.
   bool waitUntil(std::unique_lock<std::mutex>& lock, std::int64_t t_mono_ns);
   void push(std::unique_lock<std::mutex>& lock, Entry entry);
