@@ -10,7 +10,7 @@ foreach(src ${GONIO_BENCH_SOURCES})
 endforeach()
 
 # Benchmarks of one area with their own CMakeLists.txt.
-foreach(sub modbus can)
+foreach(sub modbus can camera)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()

@@ -1,7 +1,6 @@
 // FolderCamera: order, loop / once, undecodable files, missing folders,
-// pacing and as-fast-as-possible throughput.
+// pacing and as-fast-as-possible delivery.
 #include <gtest/gtest.h>
-#include <time.h>
 
 #include <algorithm>
 #include <fstream>
@@ -10,6 +9,7 @@
 #include <thread>
 
 #include "camera_test_util.h"
+#include "gonio/base/clock.h"
 #include "gonio/camera/factory.h"
 
 using namespace gonio::camera;
@@ -227,10 +227,8 @@ std::string pacedRun(const TempDir& dir) {
     why << t_ns.size() << " frames + " << missed << " missed in 1 s; ";
   if (missed > 2) why << missed << " frame times missed; ";
   // The wall stamp is CLOCK_REALTIME read with the monotonic one (within 5 ms).
-  timespec mono{}, wall{};
-  clock_gettime(CLOCK_MONOTONIC, &mono);
-  clock_gettime(CLOCK_REALTIME, &wall);
-  const double offset_now_ns = (wall.tv_sec - mono.tv_sec) * 1e9 + (wall.tv_nsec - mono.tv_nsec);
+  const std::int64_t mono_ns = gonio::base::monotonicNs(), wall_ns = gonio::base::realtimeNs();
+  const double offset_now_ns = static_cast<double>(wall_ns - mono_ns);
   const double offset_frame_ns = static_cast<double>(f.t_capture_wall_ns - f.t_capture_mono_ns);
   if (std::abs(offset_frame_ns - offset_now_ns) > 5e6) why << "wall stamp is not CLOCK_REALTIME; ";
   return why.str();
@@ -306,18 +304,17 @@ TEST(FolderCamera, SlowConsumerLosesOldestFramesCounted) {
   EXPECT_EQ(cam->stats().frames_dropped, 6u);
 }
 
-TEST(FolderCamera, AsFastAsPossibleDeliversEveryFrameQuickly) {
+// Functional only: the frame rate is measured in bench/camera/folder_camera_bench.cpp.
+TEST(FolderCamera, AsFastAsPossibleDeliversEveryFrameInOrder) {
   TempDir dir;
   writeImages(dir, {"0.png", "1.png", "2.png", "3.png"}, 640, 480);
   CameraConfig c = folderConfig(dir);
   auto cam = makeCamera(c);
   ASSERT_TRUE(cam->start());
-  Frame f;
-  const auto t0 = std::chrono::steady_clock::now();
-  int n = 0;
-  for (; n < 200; ++n) ASSERT_EQ(cam->next(&f, milliseconds(1000)), FrameStatus::kOk);
-  const double fps = n / secondsSince(t0);
-  std::printf("folder as fast as possible, 640x480 uniform PNGs: %.0f frames/s\n", fps);
-  EXPECT_GT(fps, 100);
+  const std::vector<int> greys = drain(*cam, 200);
+  ASSERT_EQ(greys.size(), 200u);
+  for (std::size_t k = 0; k < greys.size(); ++k)
+    ASSERT_EQ(greys[k], static_cast<int>(10 * (k % 4) + 5)) << "frame " << k;
   EXPECT_EQ(cam->stats().frames_dropped, 0u);
+  EXPECT_EQ(cam->stats().frames_missed, 0u);
 }
