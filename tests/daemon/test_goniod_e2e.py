@@ -131,11 +131,14 @@ def main():
         if len(angles) < 40:
             fail(f"only {len(angles)} angle frames in the CAN log")
         checked, worst, prev_counter, stale_ok = 0, 0.0, None, 0
+        counter_breaks = []  # (frame index, previous counter, counter)
         for k, (t, s) in enumerate(angles):
             if s["Stale"] and s["Ok"]:
                 stale_ok += 1
-            if prev_counter is not None and s["Counter"] != (prev_counter + 1) % 256 and s["Counter"] != prev_counter:
-                pass  # stale re-announcements repeat a counter; measurement counters advance by one
+            # Every measurement is published (publish_period_ms 0) with the next counter;
+            # a stale re-announcement repeats the last one. Anything else lost or reordered one.
+            if prev_counter is not None and s["Counter"] not in (prev_counter, (prev_counter + 1) % 256):
+                counter_breaks.append((k, prev_counter, s["Counter"]))
             prev_counter = s["Counter"]
             if not s["Ok"]:
                 continue
@@ -153,6 +156,9 @@ def main():
             err = abs(wrap_deg(s["Angle"] - truth))
             worst = max(worst, err)
             checked += 1
+        if counter_breaks:
+            fail(f"{len(counter_breaks)} CAN angle frames neither repeat nor advance the counter by one"
+                 f" (frame, previous, counter): {counter_breaks[:5]}")
         if stale_ok:
             fail(f"{stale_ok} CAN frames marked both stale and ok")
         if checked < 25:

@@ -32,28 +32,29 @@ STATUS_OK, STATUS_NO_TARGET, STATUS_CAMERA_FAULT, STATUS_STALE = 1, 2, 16, 32
 STATUS_CALIBRATION_MISMATCH = 0x100
 
 
-def skip(reason):
-    # Named skip for history; a missing peer fails (STYLE.md: loopback peers never skip).
+def fail_missing_peer(reason):
+    # A missing loopback peer (a tool or module the test talks to) fails the test: such
+    # peers are installable anywhere, so their absence is never a skip.
     print("FAIL: " + reason + " (scripts/install-deps.sh installs it)")
     sys.exit(1)
 
 
 def require_pymodbus(serial=False):
-    """Skips unless pymodbus >= 3.10 (device_id=, convert_from_registers) and,
+    """Fails unless pymodbus >= 3.10 (device_id=, convert_from_registers) and,
     for RTU, pyserial are importable. Debian 12's python3-pymodbus is 3.0."""
     try:
         import pymodbus
     except ImportError:
-        skip("pymodbus is not installed (pip install 'pymodbus>=3.10')")
+        fail_missing_peer("pymodbus is not installed (pip install 'pymodbus>=3.10')")
     version = tuple(int(x) for x in pymodbus.__version__.split(".")[:2] if x.isdigit())
     if version < (3, 10):
-        skip("pymodbus %s is too old; the tests need >= 3.10 (pip install 'pymodbus>=3.10')"
-             % pymodbus.__version__)
+        fail_missing_peer("pymodbus %s is too old; the tests need >= 3.10"
+                          " (pip install 'pymodbus>=3.10')" % pymodbus.__version__)
     if serial:
         try:
             import serial as _  # noqa: F401
         except ImportError:
-            skip("pyserial is not installed (apt-get install python3-serial)")
+            fail_missing_peer("pyserial is not installed (apt-get install python3-serial)")
 
 
 def server_path():

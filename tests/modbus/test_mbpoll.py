@@ -88,5 +88,5 @@ def test_mbpoll_beyond_the_map_reports_illegal_address():
 
 if __name__ == "__main__":
     if shutil.which("mbpoll") is None:
-        skip("mbpoll is not installed (apt-get install mbpoll)")
+        fail_missing_peer("mbpoll is not installed (apt-get install mbpoll)")
     run(globals())

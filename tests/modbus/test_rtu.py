@@ -162,5 +162,5 @@ def test_rtu_device_lost_and_back_is_reopened():
 
 if __name__ == "__main__":
     if shutil.which("socat") is None:
-        skip("socat is not installed (apt-get install socat)")
+        fail_missing_peer("socat is not installed (apt-get install socat)")
     run(globals())
