@@ -158,18 +158,37 @@ TEST(AngleEstimator, RandomPointsAreNeverAnAngle) {
 }
 
 TEST(AngleEstimator, WrongTargetIsNeverAnOkAngle) {
-  // Image of a 7 x 5 board with 25 mm squares measured with a 9 x 6 / 20 mm calibration.
-  Scene s = gonio::test::inPlaneScene();
-  Scene other = s;
-  other.truth.target = {Target::Type::kCheckerboard, 7, 5, 25.0};
-  const AngleEstimator est(s.truth);
+  // Calibrated for the in-plane scene's 9 x 6 board of 20 mm squares, shown another board
+  // on the same axis (other squares, other size, or both) at every 5 deg of a whole turn,
+  // three noise draws each: no answer may be ok, right or wrong angle. The calibrated
+  // board in the same frames is the control: it must be ok, so the gates are not simply
+  // refusing everything.
+  const Scene s = gonio::test::inPlaneScene();
+  constexpr double kNoisePx = 0.2;
+  const AngleEstimator est(seenAtNoise(s.truth, kNoisePx));
+  const std::vector<Target> wrong = {
+      {Target::Type::kCheckerboard, 9, 6, 25.0},   // same size, larger squares
+      {Target::Type::kCheckerboard, 9, 6, 16.0},   // same size, smaller squares
+      {Target::Type::kCheckerboard, 7, 5, 25.0},   // smaller board, larger squares
+      {Target::Type::kCheckerboard, 11, 8, 17.0},  // larger board, smaller squares
+  };
   std::mt19937_64 rng(6);
-  int bad_ok = 0;
-  for (double deg = -170; deg <= 180; deg += 10) {
-    const AngleResult r = est.estimate(observe(other.truth, deg * kDeg, 0.2, rng));
-    if (r.ok() && std::abs(wrapAngle(r.theta_rad - deg * kDeg)) > 0.5 * kDeg) ++bad_ok;
+  int frames = 0, right_ok = 0;
+  for (double deg = -175; deg <= 180; deg += 5) {
+    for (int draw = 0; draw < 3; ++draw) {
+      ++frames;
+      if (est.estimate(observe(s.truth, deg * kDeg, kNoisePx, rng)).ok()) ++right_ok;
+      for (const Target& t : wrong) {
+        AxisCalibration shown = s.truth;
+        shown.target = t;
+        const AngleResult r = est.estimate(observe(shown, deg * kDeg, kNoisePx, rng));
+        EXPECT_FALSE(r.ok()) << t.cols << "x" << t.rows << " of " << t.square_mm << " mm at " << deg
+                             << " deg (draw " << draw << "): ok at " << r.theta_rad / kDeg
+                             << " deg";
+      }
+    }
   }
-  EXPECT_EQ(bad_ok, 0);
+  EXPECT_GE(right_ok, frames * 95 / 100) << right_ok << " of " << frames;
 }
 
 TEST(AngleEstimator, SymmetricBoardOnTheAxisIsAmbiguous) {
