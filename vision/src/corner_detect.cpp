@@ -340,6 +340,20 @@ class RingPrecheck {
   float pre_contrast_;
 };
 
+// Refines the maximum at (x, y) and appends it to `corners` if it validates as a corner.
+// Out of line: inlined, the vector's growth path slows the scan over every pixel.
+[[gnu::noinline]] void confirmCorner(const cv::Mat& g, const SaddleFit& fit,
+                                     const CornerDetectorOptions& options, int x, int y,
+                                     std::vector<Corner>& corners) {
+  // Refine first: the ring test wants the ring centred on the corner (the integer
+  // maximum can be 0.7 px off, which breaks the symmetry test at small radii).
+  Eigen::Vector2d p(x, y);
+  if (!refineSaddle(g, fit, &p, 1.5)) return;
+  double strength = 0;
+  if (!validateCorner(g, p, options, &strength)) return;
+  corners.push_back({p, strength});
+}
+
 // Every local maximum of the response above the threshold that refines to a saddle
 // and passes the ring validation, with its strength.
 std::vector<Corner> candidateCorners(const cv::Mat& g, const cv::Mat& resp, const SaddleFit& fit,
@@ -356,13 +370,7 @@ std::vector<Corner> candidateCorners(const cv::Mat& g, const cv::Mat& resp, cons
     const float* r2 = resp.ptr<float>(y + 1);
     for (int x = border; x < W - border; ++x) {
       if (r1[x] <= thr || !isLocalMaximum(r0, r1, r2, x) || !precheck.passes(g, x, y)) continue;
-      // Refine first: the ring test wants the ring centred on the corner (the integer
-      // maximum can be 0.7 px off, which breaks the symmetry test at small radii).
-      Eigen::Vector2d p(x, y);
-      if (!refineSaddle(g, fit, &p, 1.5)) continue;
-      double strength = 0;
-      if (!validateCorner(g, p, options, &strength)) continue;
-      cand.push_back({p, strength});
+      confirmCorner(g, fit, options, x, y, cand);
     }
   }
   return cand;
