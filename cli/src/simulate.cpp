@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
@@ -76,6 +77,173 @@ Status writePng(const std::string& path, const cv::Mat& image) {
   return writeFileAtomically(path, std::string(buf.begin(), buf.end()));
 }
 
+// Folder stage: a folder that already holds frames is refused unless
+// --overwrite (then they are removed), and the folder and its subfolders made.
+Status prepareFolder(const SimulateOptions& o, const fs::path& dir) {
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (const char* sub : {"calib", "test"})
+    if (fs::is_directory(dir / sub, ec))
+      for (const auto& e : fs::directory_iterator(dir / sub, ec))
+        if (e.path().extension() == ".png") stale.push_back(e.path());
+  if (!stale.empty() && !o.overwrite)
+    return Error{o.out_dir + ": already holds simulated frames (" + stale[0].string() +
+                 ", ...); use --overwrite or another folder"};
+  for (const auto& p : stale) fs::remove(p, ec);
+  for (const fs::path& d : {dir, dir / "calib", dir / "test"}) {
+    fs::create_directories(d, ec);
+    if (ec) return Error{d.string() + ": cannot create folder: " + ec.message()};
+  }
+  return okStatus();
+}
+
+// The scene's random draws, in the order the seed fixes them.
+struct Draws {
+  std::mt19937_64 rng;
+  std::uniform_real_distribution<double> unit{0.0, 1.0};
+  std::normal_distribution<double> gauss{0.0, 1.0};
+  explicit Draws(unsigned long long seed) : rng(seed) {}
+  double uniform() { return unit(rng); }
+  Eigen::Vector2d noise2() { return Eigen::Vector2d(gauss(rng), gauss(rng)); }
+};
+
+// Angle stage: the calibration angles (the reference at 0, the others
+// stratified over the calibration range), the test angles and which test
+// frames are occluded.
+struct Angles {
+  std::vector<double> calib_deg, test_deg;
+  std::vector<bool> occluded;
+};
+
+Angles drawAngles(const SimulateOptions& o, const ScenePreset& s, Draws& d) {
+  double cmin = s.calib_min_deg, cmax = s.calib_max_deg;
+  double tmin = s.test_min_deg, tmax = s.test_max_deg;
+  if (o.range_min_deg) {
+    cmin = tmin = *o.range_min_deg;
+    cmax = tmax = *o.range_max_deg;
+  }
+  Angles a;
+  a.calib_deg = {0.0};
+  const int m = o.calibration_frames;
+  for (int i = 0; i < m - 1; ++i)
+    a.calib_deg.push_back(cmin + (i + d.uniform()) * (cmax - cmin) / (m - 1));
+  for (int i = 0; i < o.frames; ++i)
+    a.test_deg.push_back(wrapDeg(tmin + d.uniform() * (tmax - tmin)));
+  std::vector<int> order(o.frames);
+  for (int i = 0; i < o.frames; ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), d.rng);
+  a.occluded.assign(o.frames, false);
+  const int n_occ = static_cast<int>(std::lround(o.occluded_fraction * o.frames));
+  for (int i = 0; i < n_occ; ++i) a.occluded[order[i]] = true;
+  return a;
+}
+
+vision::RenderOptions renderOptions(const SimulateOptions& o, Draws& d, std::uint64_t seed) {
+  vision::RenderOptions r;
+  r.blur_sigma_px = o.blur_px;
+  r.noise_sigma_grey = o.noise_grey;
+  r.exposure = 1.0 + o.exposure_jitter * (2 * d.uniform() - 1);
+  r.seed = seed;
+  return r;
+}
+
+// The true model in the axis file format (truth_axis.yaml).
+CalibrationFile truthFile(const SimulateOptions& o, const ScenePreset& s) {
+  CalibrationFile truth;
+  truth.camera = s.camera;
+  truth.target = s.target;
+  truth.has_target = true;
+  truth.axis = s.axis;
+  truth.direction_rule = vision::chooseAxisDirection(s.axis.axisDirectionInCamera()).rule;
+  truth.has_axis = true;
+  truth.provenance.calibration_time = isoTimeNowUtc();
+  truth.provenance.source = "gonio simulate --placement " + o.placement + " (the true model)";
+  truth.provenance.intrinsics_source = "truth";
+  return truth;
+}
+
+Status renderFrame(const SimulateOptions& o, const ScenePreset& s, double theta,
+                   const vision::RenderOptions& ro, const fs::path& path) {
+  if (o.points_only) return okStatus();
+  const auto frame = vision::renderTarget(s.camera, s.target, s.axis.camFromTarget(theta), ro);
+  return writePng(path.string(), frame.image);
+}
+
+// What the stages write besides the images.
+struct SceneFiles {
+  CalibrationFile truth;
+  std::vector<PointsFrame> calib_points, test_points;
+  std::vector<TruthRow> truth_rows;
+};
+
+// Calibration stage: unoccluded frames with their labeled points.
+Status writeCalibrationFrames(const SimulateOptions& o, const ScenePreset& s, const Angles& a,
+                              const fs::path& dir, Draws& d, SceneFiles* files,
+                              const std::function<void(const std::string&)>& done) {
+  const int m = o.calibration_frames;
+  for (int i = 0; i < m; ++i) {
+    const std::string name = frameName('c', i, m);
+    const double theta = a.calib_deg[i] * kDeg;
+    const Projection p = projectAll(s, theta, {});
+    PointsFrame f{name, {}, {}, {}};
+    for (int id = 0; id < s.target.numPoints(); ++id)
+      if (p.visible[id]) {
+        f.uv.push_back(p.uv[id] + o.point_noise_px * d.noise2());
+        f.ids.push_back(id);
+      }
+    files->calib_points.push_back(std::move(f));
+    files->truth.provenance.frames.push_back(name);
+    files->truth.frame_angles_deg.push_back(a.calib_deg[i]);
+    const auto ro = renderOptions(o, d, o.seed * 7919 + i);
+    if (auto st = renderFrame(o, s, theta, ro, dir / "calib" / (name + ".png")); !st) return st;
+    done("calib/" + name + ".png");
+  }
+  return okStatus();
+}
+
+// Test stage: frames (some occluded) with their unlabeled, shuffled points
+// and spurious ones.
+Status writeTestFrames(const SimulateOptions& o, const ScenePreset& s, const Angles& a,
+                       const fs::path& dir, Draws& d, SceneFiles* files,
+                       const std::function<void(const std::string&)>& done) {
+  for (int i = 0; i < o.frames; ++i) {
+    const std::string name = frameName('t', i, o.frames);
+    const double theta = a.test_deg[i] * kDeg;
+    std::vector<vision::Occluder> occluders;
+    if (a.occluded[i]) {
+      const Projection clear = projectAll(s, theta, {});
+      occluders.push_back(vision::randomOccluder(clear.uv, o.occluder_size, o.seed * 104729 + i));
+    }
+    const Projection p = projectAll(s, theta, occluders);
+    PointsFrame f{name, {}, {}, {}};
+    for (int id = 0; id < s.target.numPoints(); ++id)
+      if (p.visible[id]) f.uv.push_back(p.uv[id] + o.point_noise_px * d.noise2());
+    // (One expression, as before the stages, so the draws keep their order.)
+    for (int k = 0; k < o.spurious_points; ++k)
+      f.uv.emplace_back(d.uniform() * (s.camera.width - 1), d.uniform() * (s.camera.height - 1));
+    std::shuffle(f.uv.begin(), f.uv.end(), d.rng);
+    f.ids.assign(f.uv.size(), -1);
+    if (!f.uv.empty()) files->test_points.push_back(std::move(f));
+    files->truth_rows.push_back({name, a.test_deg[i], a.occluded[i]});
+    auto ro = renderOptions(o, d, o.seed * 15485863 + i);
+    ro.occluders = occluders;
+    if (auto st = renderFrame(o, s, theta, ro, dir / "test" / (name + ".png")); !st) return st;
+    done("test/" + name + ".png");
+  }
+  return okStatus();
+}
+
+Status writeSceneFiles(const fs::path& dir, const ScenePreset& s, const SceneFiles& f) {
+  if (auto st = writeTargetFile((dir / "target.yaml").string(), s.target); !st) return st;
+  if (auto st = writeCalibrationFile((dir / "truth_axis.yaml").string(), f.truth); !st) return st;
+  if (auto st = writeFileAtomically((dir / "truth.csv").string(), truthCsvText(f.truth_rows)); !st)
+    return st;
+  if (auto st = writePointsCsv((dir / "calib_points.csv").string(), f.calib_points); !st) return st;
+  if (!f.test_points.empty())
+    if (auto st = writePointsCsv((dir / "test_points.csv").string(), f.test_points); !st) return st;
+  return okStatus();
+}
+
 }  // namespace
 
 std::string SimulateOptions::validate() const {
@@ -105,130 +273,21 @@ Status simulate(const SimulateOptions& o, const ProgressFn& progress) {
       makeScene(o.placement, o.target.value_or(nominalTarget()), o.distortion, o.width, o.height);
   if (!scene_r) return Error{scene_r.error()};
   const ScenePreset& s = scene_r.value();
-
   const fs::path dir(o.out_dir);
-  std::error_code ec;
-  std::vector<fs::path> stale;
-  for (const char* sub : {"calib", "test"})
-    if (fs::is_directory(dir / sub, ec))
-      for (const auto& e : fs::directory_iterator(dir / sub, ec))
-        if (e.path().extension() == ".png") stale.push_back(e.path());
-  if (!stale.empty() && !o.overwrite)
-    return Error{o.out_dir + ": already holds simulated frames (" + stale[0].string() +
-                 ", ...); use --overwrite or another folder"};
-  for (const auto& p : stale) fs::remove(p, ec);
-  for (const fs::path& d : {dir, dir / "calib", dir / "test"}) {
-    fs::create_directories(d, ec);
-    if (ec) return Error{d.string() + ": cannot create folder: " + ec.message()};
-  }
+  if (auto st = prepareFolder(o, dir); !st) return st;
 
-  std::mt19937_64 rng(o.seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-
-  double cmin = s.calib_min_deg, cmax = s.calib_max_deg;
-  double tmin = s.test_min_deg, tmax = s.test_max_deg;
-  if (o.range_min_deg) {
-    cmin = tmin = *o.range_min_deg;
-    cmax = tmax = *o.range_max_deg;
-  }
-  // Calibration: the reference at 0, the others stratified over [cmin, cmax].
-  std::vector<double> calib_deg = {0.0};
-  const int m = o.calibration_frames;
-  for (int i = 0; i < m - 1; ++i)
-    calib_deg.push_back(cmin + (i + unit(rng)) * (cmax - cmin) / (m - 1));
-  std::vector<double> test_deg;
-  for (int i = 0; i < o.frames; ++i) test_deg.push_back(wrapDeg(tmin + unit(rng) * (tmax - tmin)));
-  std::vector<int> order(o.frames);
-  for (int i = 0; i < o.frames; ++i) order[i] = i;
-  std::shuffle(order.begin(), order.end(), rng);
-  std::vector<bool> occluded(o.frames, false);
-  const int n_occ = static_cast<int>(std::lround(o.occluded_fraction * o.frames));
-  for (int i = 0; i < n_occ; ++i) occluded[order[i]] = true;
-
-  const int total = m + o.frames;
+  Draws draws(o.seed);
+  const Angles angles = drawAngles(o, s, draws);
+  const int total = o.calibration_frames + o.frames;
   int done = 0;
-  auto renderOptions = [&](std::uint64_t seed) {
-    vision::RenderOptions r;
-    r.blur_sigma_px = o.blur_px;
-    r.noise_sigma_grey = o.noise_grey;
-    r.exposure = 1.0 + o.exposure_jitter * (2 * unit(rng) - 1);
-    r.seed = seed;
-    return r;
+  auto frameDone = [&](const std::string& item) {
+    if (progress) progress(++done, total, item);
   };
-
-  CalibrationFile truth;
-  truth.camera = s.camera;
-  truth.target = s.target;
-  truth.has_target = true;
-  truth.axis = s.axis;
-  truth.direction_rule = vision::chooseAxisDirection(s.axis.axisDirectionInCamera()).rule;
-  truth.has_axis = true;
-  truth.provenance.calibration_time = isoTimeNowUtc();
-  truth.provenance.source = "gonio simulate --placement " + o.placement + " (the true model)";
-  truth.provenance.intrinsics_source = "truth";
-
-  std::vector<PointsFrame> calib_points, test_points;
-  for (int i = 0; i < m; ++i) {
-    const std::string name = frameName('c', i, m);
-    const double theta = calib_deg[i] * kDeg;
-    const Projection p = projectAll(s, theta, {});
-    PointsFrame f{name, {}, {}, {}};
-    for (int id = 0; id < s.target.numPoints(); ++id)
-      if (p.visible[id]) {
-        f.uv.push_back(p.uv[id] + o.point_noise_px * Eigen::Vector2d(gauss(rng), gauss(rng)));
-        f.ids.push_back(id);
-      }
-    calib_points.push_back(std::move(f));
-    truth.provenance.frames.push_back(name);
-    truth.frame_angles_deg.push_back(calib_deg[i]);
-    auto ro = renderOptions(o.seed * 7919 + i);
-    if (!o.points_only) {
-      const auto frame = vision::renderTarget(s.camera, s.target, s.axis.camFromTarget(theta), ro);
-      const std::string path = (dir / "calib" / (name + ".png")).string();
-      if (auto st = writePng(path, frame.image); !st) return st;
-    }
-    if (progress) progress(++done, total, "calib/" + name + ".png");
-  }
-
-  std::vector<TruthRow> truth_rows;
-  for (int i = 0; i < o.frames; ++i) {
-    const std::string name = frameName('t', i, o.frames);
-    const double theta = test_deg[i] * kDeg;
-    std::vector<vision::Occluder> occluders;
-    if (occluded[i]) {
-      const Projection clear = projectAll(s, theta, {});
-      occluders.push_back(vision::randomOccluder(clear.uv, o.occluder_size, o.seed * 104729 + i));
-    }
-    const Projection p = projectAll(s, theta, occluders);
-    PointsFrame f{name, {}, {}, {}};
-    for (int id = 0; id < s.target.numPoints(); ++id)
-      if (p.visible[id])
-        f.uv.push_back(p.uv[id] + o.point_noise_px * Eigen::Vector2d(gauss(rng), gauss(rng)));
-    for (int k = 0; k < o.spurious_points; ++k)
-      f.uv.emplace_back(unit(rng) * (s.camera.width - 1), unit(rng) * (s.camera.height - 1));
-    std::shuffle(f.uv.begin(), f.uv.end(), rng);
-    f.ids.assign(f.uv.size(), -1);
-    if (!f.uv.empty()) test_points.push_back(std::move(f));
-    truth_rows.push_back({name, test_deg[i], occluded[i]});
-    auto ro = renderOptions(o.seed * 15485863 + i);
-    ro.occluders = occluders;
-    if (!o.points_only) {
-      const auto frame = vision::renderTarget(s.camera, s.target, s.axis.camFromTarget(theta), ro);
-      const std::string path = (dir / "test" / (name + ".png")).string();
-      if (auto st = writePng(path, frame.image); !st) return st;
-    }
-    if (progress) progress(++done, total, "test/" + name + ".png");
-  }
-
-  if (auto st = writeTargetFile((dir / "target.yaml").string(), s.target); !st) return st;
-  if (auto st = writeCalibrationFile((dir / "truth_axis.yaml").string(), truth); !st) return st;
-  if (auto st = writeFileAtomically((dir / "truth.csv").string(), truthCsvText(truth_rows)); !st)
-    return st;
-  if (auto st = writePointsCsv((dir / "calib_points.csv").string(), calib_points); !st) return st;
-  if (!test_points.empty())
-    if (auto st = writePointsCsv((dir / "test_points.csv").string(), test_points); !st) return st;
-  return okStatus();
+  SceneFiles files;
+  files.truth = truthFile(o, s);
+  if (auto st = writeCalibrationFrames(o, s, angles, dir, draws, &files, frameDone); !st) return st;
+  if (auto st = writeTestFrames(o, s, angles, dir, draws, &files, frameDone); !st) return st;
+  return writeSceneFiles(dir, s, files);
 }
 
 }  // namespace gonio::cli
