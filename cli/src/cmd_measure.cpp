@@ -1,8 +1,15 @@
-// `gonio measure`: the angle of every frame of a folder of images or of a
-// points CSV.
+// `gonio measure`: the angle of every frame of a folder of images (decoded
+// and measured on a pool of threads, rows in frame order) or of a points CSV.
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
 
 #include "command.h"
 #include "gonio/io/calibration_file.h"
@@ -20,31 +27,110 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The default of --jobs: every core.
+int allCores() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+
+constexpr int kMaxJobs = 1024;
+
 struct MeasureArgs {
   std::string calibration, out;
   FrameSource src;
   vision::AngleEstimatorOptions est;
   vision::CornerDetectorOptions det;
+  int jobs = allCores();
 };
 
-// Every image of the folder through the FrameMeasurer (full detection: the
-// frames are independent), one row each.
+// One image frame decoded and measured: its row, or the failure that stops
+// the run (as if the frames were measured one after the other, the first
+// failure in frame order is the one reported).
+struct FrameOutcome {
+  std::optional<AngleRow> row;
+  std::optional<Failure> failure;
+};
+
+FrameOutcome measureFrame(const MeasureArgs& a, const CalibrationFile& cal,
+                          vision::FrameMeasurer& fm, const ImageFile& f) {
+  auto img = loadGreyImage(f.path);
+  if (!img) return {std::nullopt, input(img.error())};
+  if (img->cols != cal.camera.width || img->rows != cal.camera.height)
+    return {std::nullopt,
+            input(f.path + ": image is " + std::to_string(img->cols) + "x" +
+                  std::to_string(img->rows) + ", the calibration " + a.calibration + " is for " +
+                  std::to_string(cal.camera.width) + "x" + std::to_string(cal.camera.height))};
+  return {angleRowFromResult(f.frame, fm.measure(img.value()).result), std::nullopt};
+}
+
+// The frames of a folder, decoded and measured on `jobs` threads, each with
+// its own FrameMeasurer. measure runs it with tracking off, so every frame is
+// detected on its own and its answer does not depend on which thread took
+// it or on the frames before: the rows are those of one thread. The caller
+// takes the outcomes in frame order (take() waits for the next one); threads
+// take no frame past the first that failed.
+class FramePool {
+ public:
+  FramePool(const MeasureArgs& a, const CalibrationFile& cal,
+            const vision::FrameMeasurerOptions& fo, const std::vector<ImageFile>& files, int jobs)
+      : outcomes_(files.size()), done_(files.size(), false), stop_at_(files.size()) {
+    for (int k = 0; k < jobs; ++k)
+      threads_.emplace_back([this, &a, &cal, &fo, &files] { work(a, cal, fo, files); });
+  }
+
+  FrameOutcome take(size_t i) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    ready_.wait(lock, [&] { return done_[i]; });
+    return std::move(outcomes_[i]);
+  }
+
+ private:
+  void work(const MeasureArgs& a, const CalibrationFile& cal,
+            const vision::FrameMeasurerOptions& fo, const std::vector<ImageFile>& files) {
+    vision::FrameMeasurer fm(cal.axisCalibration(), fo);
+    for (size_t i = next_++; i < stop_at_.load(); i = next_++) {
+      FrameOutcome o;
+      try {
+        o = measureFrame(a, cal, fm, files[i]);
+      } catch (const std::exception& e) {  // what runGonio says of an exception
+        o.failure = input(std::string("internal error: ") + e.what());
+      }
+      if (o.failure) {
+        size_t at = stop_at_.load();
+        while (i < at && !stop_at_.compare_exchange_weak(at, i)) {
+        }
+      }
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        outcomes_[i] = std::move(o);
+        done_[i] = true;
+      }
+      ready_.notify_all();
+    }
+  }
+
+  std::vector<FrameOutcome> outcomes_;
+  std::vector<bool> done_;  // guarded by mutex_
+  std::mutex mutex_;
+  std::condition_variable ready_;
+  std::atomic<size_t> next_{0};
+  std::atomic<size_t> stop_at_;        // the first failed frame (files.size(): none yet)
+  std::vector<std::jthread> threads_;  // last: joined before the rest goes
+};
+
+// Every image of the folder through a FrameMeasurer (full detection: the
+// frames are independent), one row each, in frame order; progress as the
+// rows come in order.
 std::optional<Failure> measureImages(const MeasureArgs& a, const CalibrationFile& cal,
-                                     vision::FrameMeasurer* fm, Console& console,
+                                     const vision::FrameMeasurerOptions& fo, Console& console,
                                      std::vector<AngleRow>* rows) {
   auto files = listImages(a.src.images);
   if (!files) return input(files.error());
   const int n = static_cast<int>(files->size());
+  FramePool pool(a, cal, fo, files.value(), std::min(a.jobs, n));
   for (int i = 0; i < n; ++i) {
     const ImageFile& f = files->at(i);
     console.progress("measure:", i + 1, n, fs::path(f.path).filename().string());
-    auto img = loadGreyImage(f.path);
-    if (!img) return input(img.error());
-    if (img->cols != cal.camera.width || img->rows != cal.camera.height)
-      return input(f.path + ": image is " + std::to_string(img->cols) + "x" +
-                   std::to_string(img->rows) + ", the calibration " + a.calibration + " is for " +
-                   std::to_string(cal.camera.width) + "x" + std::to_string(cal.camera.height));
-    rows->push_back(angleRowFromResult(f.frame, fm->measure(img.value()).result));
+    FrameOutcome o = pool.take(i);
+    if (o.failure) return o.failure;
+    rows->push_back(std::move(*o.row));
   }
   return std::nullopt;
 }
@@ -90,6 +176,9 @@ void warnIfCalibrationMisfits(const std::vector<AngleRow>& rows) {
 
 std::optional<Failure> cmdMeasure(const MeasureArgs& a, Console& console) {
   if (auto f = checkSource(a.src)) return f;
+  if (a.jobs < 1 || a.jobs > kMaxJobs)
+    return usage("--jobs: must be in 1.." + std::to_string(kMaxJobs) +
+                 " (threads that decode and measure the images), got " + std::to_string(a.jobs));
   vision::FrameMeasurerOptions fo;
   fo.estimator = a.est;
   fo.tracker.detector = a.det;
@@ -98,10 +187,11 @@ std::optional<Failure> cmdMeasure(const MeasureArgs& a, Console& console) {
   if (auto f = checkOutput(a.out)) return f;
   auto cal = readAxisCalibrationFile(a.calibration);
   if (!cal) return input(cal.error());
-  vision::FrameMeasurer fm(cal->axisCalibration(), fo);
   std::vector<AngleRow> rows;
-  const auto failed = a.src.images.empty() ? measurePointsFile(a, fm, console, &rows)
-                                           : measureImages(a, cal.value(), &fm, console, &rows);
+  const auto failed =
+      a.src.images.empty()
+          ? measurePointsFile(a, vision::FrameMeasurer(cal->axisCalibration(), fo), console, &rows)
+          : measureImages(a, cal.value(), fo, console, &rows);
   if (failed) return failed;
   if (auto st = writeAnglesCsv(a.out, rows); !st) return input(st.error());
   int ok = 0;
@@ -139,6 +229,9 @@ Command addMeasureCommand(CLI::App& app, bool* quiet) {
                  "corner detector: grey levels between squares");
   me->add_option("--smoothing-px", ma->det.smoothing_sigma_px,
                  "corner detector: Gaussian pre-smoothing sigma");
+  me->add_option("--jobs", ma->jobs,
+                 "threads that decode and measure the images (default: every core); the rows "
+                 "are the same for any number");
   addQuiet(me, quiet);
   return {me, [ma](Console& console) { return cmdMeasure(*ma, console); }};
 }
