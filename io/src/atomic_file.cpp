@@ -88,10 +88,21 @@ Result<std::string> readWholeFile(const std::string& path) {
                  std::to_string(kMaxInputFileBytes >> 20) + " MiB)"};
   std::ifstream in(path, std::ios::binary);
   if (!in) return Error{path + ": cannot open: " + errnoText()};
+  // Read straight into the string when the size is known (no stream buffer
+  // in between: images are read this way, one per frame); a file that grows
+  // meanwhile or has no size (a pipe) is read to its end.
+  std::string text;
+  if (!ec) {
+    text.resize(size);
+    in.read(text.data(), static_cast<std::streamsize>(size));
+    text.resize(static_cast<size_t>(in.gcount()));
+    if (in.bad()) return Error{path + ": read error"};
+    if (!in) return text;  // ended before `size` bytes: the file shrank
+  }
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) return Error{path + ": read error"};
-  return ss.str();
+  return text + ss.str();
 }
 
 }  // namespace gonio::io

@@ -40,7 +40,8 @@ Result<std::vector<ImageFile>> listImages(const std::string& dir) {
 Result<cv::Mat> loadGreyImage(const std::string& path) {
   auto bytes = readWholeFile(path);
   if (!bytes) return Error{bytes.error()};
-  const std::vector<uchar> buf(bytes->begin(), bytes->end());
+  // The file's bytes as they are (a header, no copy).
+  const cv::Mat buf(1, static_cast<int>(bytes->size()), CV_8U, bytes->data());
   cv::Mat img;
   try {
     img = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
