@@ -1,5 +1,7 @@
 // `gonio measure`: the angle of every frame of a folder of images (decoded
 // and measured on a pool of threads, rows in frame order) or of a points CSV.
+#include <malloc.h>
+
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
@@ -115,6 +117,15 @@ class FramePool {
   std::vector<std::jthread> threads_;  // last: joined before the rest goes
 };
 
+// Every frame allocates and frees the same large buffers (the decoded image
+// and the detector's float images, ~5 MB each at 1280x960). By default glibc
+// maps each such block afresh and unmaps it on free, so every frame paid for
+// zeroed pages faulted in: a quarter of its time at 1280x960. Keep them.
+void keepLargeBuffers() {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest on 64-bit
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+}
+
 // Every image of the folder through a FrameMeasurer (full detection: the
 // frames are independent), one row each, in frame order; progress as the
 // rows come in order.
@@ -124,6 +135,7 @@ std::optional<Failure> measureImages(const MeasureArgs& a, const CalibrationFile
   auto files = listImages(a.src.images);
   if (!files) return input(files.error());
   const int n = static_cast<int>(files->size());
+  keepLargeBuffers();
   FramePool pool(a, cal, fo, files.value(), std::min(a.jobs, n));
   for (int i = 0; i < n; ++i) {
     const ImageFile& f = files->at(i);
