@@ -3,18 +3,25 @@
 // frames, solvePnP on each test frame, and the angle of the relative rotation
 // R_i R_0^T from the reference (first calibration frame) about the mean axis
 // of the calibration frames. Reads the folders `gonio simulate` writes and
-// prints one row in the same form as `gonio report`.
-//   build/bin/opencv_baseline SIM_DIR [--label NAME]
+// prints one row in the same form as `gonio report`, then the wall time per
+// test frame of the test stage (decode, findChessboardCornersSB, solvePnP: the
+// pipeline `gonio measure` replaces; OpenCV with its default threads):
+//   LABEL opencv wall_ms_per_frame FRAMES MS THREADS
+//   build/bin/opencv_baseline SIM_DIR [--label NAME] [--sb-flags accurate|plain]
+// --sb-flags: SB with EXHAUSTIVE | ACCURACY (accurate, the default: the
+// accuracy table), or with no flags (plain: SB's fastest call, for timing).
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
@@ -45,12 +52,25 @@ Eigen::Matrix3d toEigen(const cv::Mat& rvec) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: opencv_baseline SIM_DIR [--label NAME]\n");
+    std::fprintf(stderr,
+                 "usage: opencv_baseline SIM_DIR [--label NAME] [--sb-flags accurate|plain]\n");
     return 2;
   }
   const fs::path dir = argv[1];
   std::string label = dir.filename().string();
-  if (argc >= 4 && std::string(argv[2]) == "--label") label = argv[3];
+  int flags = cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY;
+  for (int i = 2; i + 1 < argc; i += 2) {
+    const std::string opt = argv[i], val = argv[i + 1];
+    if (opt == "--label") {
+      label = val;
+    } else if (opt == "--sb-flags" && (val == "accurate" || val == "plain")) {
+      if (val == "plain") flags = 0;
+    } else {
+      std::fprintf(stderr, "opencv_baseline: unknown option or value: %s %s\n", opt.c_str(),
+                   val.c_str());
+      return 2;
+    }
+  }
   const YAML::Node t = YAML::LoadFile((dir / "target.yaml").string());
   const int cols = t["cols"].as<int>(), rows = t["rows"].as<int>();
   const double sq = t["square_mm"].as<double>();
@@ -58,7 +78,6 @@ int main(int argc, char** argv) {
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) obj.emplace_back(c * sq, r * sq, 0);
   const cv::Size pattern(cols, rows);
-  const int flags = cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY;
 
   // Calibration frames.
   std::vector<std::vector<cv::Point3f>> objs;
@@ -125,11 +144,14 @@ int main(int argc, char** argv) {
   };
   Acc acc[2];
   std::vector<std::pair<double, double>> pairs[2];  // (angle, truth) for both signs
+  const auto test_start = std::chrono::steady_clock::now();
+  int test_frames = 0;
   for (const auto& p : images(dir / "test")) {
     const auto it = truth.find(p.stem().string());
     if (it == truth.end()) continue;
     const bool occ = it->second.second;
     ++acc[occ].total;
+    ++test_frames;
     const cv::Mat g = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
     std::vector<cv::Point2f> c;
     if (!cv::findChessboardCornersSB(g, pattern, c, flags)) continue;
@@ -168,6 +190,9 @@ int main(int argc, char** argv) {
     }
     pairs[occ].emplace_back(ang, it->second.first);
   }
+  const double test_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - test_start)
+          .count();
   // The axis sign is arbitrary here: take the one that fits the truth better.
   double best_sign = 1, best = 1e300;
   for (double s : {1.0, -1.0}) {
@@ -190,5 +215,7 @@ int main(int argc, char** argv) {
                 a.total ? 100.0 * a.answered / a.total : 0.0, a.max_err,
                 a.answered ? std::sqrt(a.sum2 / a.answered) : 0.0);
   }
+  std::printf("%s opencv wall_ms_per_frame %d %.2f %d\n", label.c_str(), test_frames,
+              test_frames ? test_ms / test_frames : 0.0, cv::getNumThreads());
   return 0;
 }
