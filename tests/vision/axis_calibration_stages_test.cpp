@@ -8,6 +8,7 @@
 
 using namespace gonio::vision;
 using namespace gonio::vision::axis_stages;
+using gonio::test::noisyView;
 using gonio::test::Scene;
 
 namespace {
@@ -47,6 +48,22 @@ LabeledView numberedView(const AxisCalibration& truth, double theta, const std::
     v.uv.push_back(project(truth.camera, T * truth.target.point(map[k])));
   }
   return v;
+}
+
+// Poses of views at `angles_deg` whose corners are numbered by syms[numbering[i]],
+// as the planar PnP of calibrateAxis() finds them.
+std::vector<Pose> numberedPoses(const Scene& s, const std::vector<double>& angles_deg,
+                                const std::vector<int>& numbering) {
+  const auto syms = s.truth.target.symmetries();
+  std::vector<LabeledView> views;
+  for (size_t i = 0; i < angles_deg.size(); ++i)
+    views.push_back(
+        numberedView(s.truth, angles_deg[i] * kDeg, syms[numbering[i]].map, viewName(i)));
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  const CameraAndPoses start = intrinsicsAndPoses(s.truth.target, views, 640, 480, o);
+  EXPECT_TRUE(start.error.empty()) << start.error;
+  return start.poses;
 }
 
 // d/dp of the x component of the axis direction in the camera, numerically.
@@ -160,6 +177,74 @@ TEST(AxisCalibrationStages, RenumberingRefusesViewsThatDoNotTurn) {
   const Scene s = gonio::test::dongScene();
   const Renumbering r = consistentNumbering(s.truth.target, exactPoses(s, {0, 0, 0}));
   EXPECT_NE(r.error.find("the views do not turn"), std::string::npos) << r.error;
+}
+
+// A board symmetric under the 180 deg renumbering shows a view turned by a
+// few degrees, numbered from the other end, as a ~180 deg turn about the
+// board's normal: that must not pass for the turn the views lack.
+TEST(AxisCalibrationStages, RenumberingRefusesViewsThatTurnLessThan3Deg) {
+  const Scene s = gonio::test::dongScene();
+  for (const std::vector<double>& angles : {std::vector<double>{0, 1, 2}, {0, 0.5, 2.5}}) {
+    const Renumbering r = consistentNumbering(s.truth.target, exactPoses(s, angles));
+    EXPECT_NE(r.error.find("the views do not turn"), std::string::npos)
+        << angles[1] << " " << angles[2] << ": " << r.error;
+    EXPECT_TRUE(r.symmetry.empty());
+  }
+  // The same when the detector numbers the most turned view (or every turned
+  // view) from the other end: its detected numbering turns ~178 deg, the
+  // physically plausible one 2 deg.
+  for (const std::vector<int>& numbering : {std::vector<int>{0, 0, 1}, {0, 1, 1}, {1, 0, 0}}) {
+    const Renumbering r =
+        consistentNumbering(s.truth.target, numberedPoses(s, {0, 1, 2}, numbering));
+    EXPECT_NE(r.error.find("the views do not turn"), std::string::npos)
+        << numbering[0] << numbering[1] << numbering[2] << ": " << r.error;
+  }
+}
+
+TEST(AxisCalibrationStages, RenumberingRefusesNoisyViewsThatTurnLessThan3Deg) {
+  // With noise the small turns' axes scatter; the refusal must not depend on it.
+  const Scene s = gonio::test::dongScene();
+  AxisCalibrationOptions o;
+  o.intrinsics = s.truth.camera;
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::vector<LabeledView> views;
+    for (double a : {0.0, 1.0, 2.0, 0.5})
+      views.push_back(noisyView(s.truth, a * kDeg, 0.5, rng, "v"));
+    const CameraAndPoses start = intrinsicsAndPoses(s.truth.target, views, 640, 480, o);
+    ASSERT_TRUE(start.error.empty()) << start.error;
+    const Renumbering r = consistentNumbering(s.truth.target, start.poses);
+    EXPECT_NE(r.error.find("the views do not turn"), std::string::npos) << seed << ": " << r.error;
+  }
+}
+
+TEST(AxisCalibrationStages, RenumberingStillRenumbersALargeTurnBesideViewsThatBarelyTurn) {
+  // Oblique axis: views near the reference beside a far turned view numbered
+  // from the other end, which alone tells the axis.
+  const Scene s = gonio::test::dongScene();
+  const std::vector<double> angles = {0, 1, 2, 75};
+  const std::vector<int> numbering = {0, 0, 0, 1};
+  const Renumbering r = consistentNumbering(s.truth.target, numberedPoses(s, angles, numbering));
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.symmetry, numbering);
+  EXPECT_NEAR(r.max_turn_rad, 75 * kDeg, 1e-6);
+  const std::vector<Pose> truth = exactPoses(s, angles);
+  for (size_t i = 0; i < truth.size(); ++i)
+    EXPECT_LT(poseDistance(r.poses[i], truth[i]), 1e-6) << i;
+
+  // In-plane: the view turned by 180 deg and numbered from the other end
+  // looks, as detected, barely turned (only shifted); the other views' axis
+  // still renumbers it.
+  const Scene p = gonio::test::inPlaneScene();
+  const std::vector<double> in_plane = {0, 40, 100, 180};
+  const std::vector<int> in_plane_numbering = {0, 0, 0, 1};
+  const std::vector<Pose> detected = numberedPoses(p, in_plane, in_plane_numbering);
+  const Eigen::AngleAxisd as_detected(detected[3].R * detected[0].R.transpose());
+  ASSERT_LT(as_detected.angle(), 3 * kDeg);
+  const Renumbering q = consistentNumbering(p.truth.target, detected);
+  ASSERT_TRUE(q.error.empty()) << q.error;
+  EXPECT_EQ(q.symmetry, in_plane_numbering);
+  EXPECT_NEAR(q.max_turn_rad, 180 * kDeg, 1e-6);
 }
 
 TEST(AxisCalibrationStages, RelabelingTransformMapsEveryPointToItsRelabeledPoint) {

@@ -99,6 +99,38 @@ Eigen::Vector3d axisPointOf(const NumberingCandidate& ca, const Eigen::Vector3d&
   return A.colPivHouseholderQr().solve(b);
 }
 
+// True when some physically plausible numbering of the view (the board seen
+// from the same face as in the reference) turns it by less than 3 deg.
+bool hasSmallTurnNumbering(const std::vector<NumberingCandidate>& view) {
+  for (const NumberingCandidate& c : view)
+    if (c.front && c.omega.norm() < 3 * kDeg) return true;
+  return false;
+}
+
+struct AxisFit {
+  double total = 0;         // sum over the turned views of their least cost
+  std::vector<int> choice;  // per view: the numbering of least cost
+};
+
+// Every turned view's best numbering under the axis that `ca` proposes (its
+// rotation about its own axis).
+AxisFit fitProposedAxis(const std::vector<std::vector<NumberingCandidate>>& cands,
+                        const NumberingCandidate& ca, double L) {
+  const Eigen::Vector3d a = ca.omega.normalized();
+  const Eigen::Vector3d p = axisPointOf(ca, a);
+  AxisFit fit;
+  fit.choice.assign(cands.size(), 0);
+  for (size_t j = 1; j < cands.size(); ++j) {
+    double bc = std::numeric_limits<double>::infinity();
+    for (size_t g = 0; g < cands[j].size(); ++g) {
+      const double c = numberingCost(cands[j][g], a, p, L);
+      if (c < bc) bc = c, fit.choice[j] = static_cast<int>(g);
+    }
+    fit.total += bc;
+  }
+  return fit;
+}
+
 }  // namespace
 
 std::string AxisCalibrationOptions::validate() const {
@@ -227,34 +259,36 @@ Eigen::Isometry3d relabelingTransform(const Target& target, const std::vector<in
 }
 
 // A detector may number a view's corners from the other end (or mirrored)
-// when the board has turned far. Each turned view's numbering in turn
-// proposes the axis (its rotation about its own axis); every view then takes
+// when the board has turned far. Each turned view's numberings in turn
+// propose the axis (the rotation about its own axis); every view then takes
 // the numbering that fits that axis best, and the proposal with the least
 // total cost wins: for the right numbering the part of the rotation vector
 // off the axis and the translation along it (pitch) are zero.
+//
+// Only a view that turns by 3 deg or more in every plausible numbering
+// proposes. A view with a numbering that turns less tells no axis: a small
+// turn's axis is lost in the noise, and its other numberings are the board's
+// symmetry, not a motion (turned 2 deg and numbered from the other end, it is
+// a ~178 deg turn about the board's normal). Were it to propose, that artefact
+// would win whenever the other views barely turn too: the proposer fits its
+// own axis at no cost, and a view that barely turns fits any axis. Such a
+// view is still renumbered under another view's axis (a 180 deg turn in the
+// board's plane, detected as a shift). No proposer: every view has a
+// numbering that turns less than 3 deg, the views do not turn.
 Renumbering consistentNumbering(const Target& target, const std::vector<Pose>& pose) {
   const size_t m = pose.size();
   const double L = target.square_mm * std::hypot(target.cols, target.rows);
   const auto cands = numberingCandidates(target, pose);
   double best_total = std::numeric_limits<double>::infinity();
   std::vector<int> best_choice(m, 0);
-  for (size_t i = 1; i < m; ++i)
+  for (size_t i = 1; i < m; ++i) {
+    if (hasSmallTurnNumbering(cands[i])) continue;
     for (const NumberingCandidate& ca : cands[i]) {
-      if (ca.omega.norm() < 3 * kDeg || !ca.front) continue;
-      const Eigen::Vector3d a = ca.omega.normalized();
-      const Eigen::Vector3d p = axisPointOf(ca, a);
-      double total = 0;
-      std::vector<int> choice(m, 0);
-      for (size_t j = 1; j < m; ++j) {
-        double bc = std::numeric_limits<double>::infinity();
-        for (size_t g = 0; g < cands[j].size(); ++g) {
-          const double c = numberingCost(cands[j][g], a, p, L);
-          if (c < bc) bc = c, choice[j] = static_cast<int>(g);
-        }
-        total += bc;
-      }
-      if (total < best_total) best_total = total, best_choice = choice;
+      if (!ca.front) continue;
+      AxisFit fit = fitProposedAxis(cands, ca, L);
+      if (fit.total < best_total) best_total = fit.total, best_choice = std::move(fit.choice);
     }
+  }
   Renumbering out;
   for (size_t i = 1; i < m && std::isfinite(best_total); ++i)
     out.max_turn_rad = std::max(out.max_turn_rad, cands[i][best_choice[i]].omega.norm());

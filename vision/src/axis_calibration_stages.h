@@ -50,7 +50,8 @@ struct Renumbering {
   double max_turn_rad = 0;    // largest turn of a view from the reference
 };
 // For each view the numbering whose motion from the reference (poses[0]) is a
-// rotation about one common axis.
+// rotation about one common axis. An error when every view has a numbering
+// (the board seen from the same face) turning it by less than 3 deg.
 Renumbering consistentNumbering(const Target& target, const std::vector<Pose>& poses);
 // Applies `r` to the views' ids; returns, in words, the views it renumbered.
 std::vector<std::string> renumberViews(const Target& target, const Renumbering& r,
