@@ -5,8 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "gonio/base/clock.h"
 #include "gonio/base/units.h"
-#include "gonio/daemon/clock.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/rate_filter.h"
 
@@ -137,7 +137,7 @@ void AxisRunner::acquire() {
           queue_.pop_front();
           ++dropped_;
         }
-        queue_.push_back({std::move(f), monoNs()});
+        queue_.push_back({std::move(f), base::monotonicNs()});
         cv_.notify_all();
         break;
       }
@@ -257,7 +257,7 @@ void AxisRunner::measure() {
     }
     // The alarm rides on every message of the axis while it stands.
     if (st.alarm.raised()) m.status |= bus::kStatusCalibrationMismatch;
-    m.t_result_mono_ns = monoNs();
+    m.t_result_mono_ns = base::monotonicNs();
     ++measured_;
     sink_(m);
   }

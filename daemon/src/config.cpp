@@ -6,12 +6,14 @@
 #include <set>
 #include <sstream>
 
+#include "gonio/base/units.h"
 #include "gonio/io/calibration_file.h"
 
 namespace gonio::daemon {
 namespace {
 
 namespace fs = std::filesystem;
+using base::kDeg;
 using io::Error;
 
 // A YAML mapping read key by key: every problem is recorded with its key path;
@@ -180,13 +182,13 @@ void readEstimator(Section e, vision::AngleEstimatorOptions* o) {
 
 // The file speaks degrees; the filter radians.
 void readRate(Section r, vision::RateFilterOptions* o) {
-  double accel_deg = o->accel_noise_rad_s2 * 180 / M_PI;
+  double accel_deg = o->accel_noise_rad_s2 / kDeg;
   r.get("accel_noise_deg_s2", &accel_deg);
-  o->accel_noise_rad_s2 = accel_deg * M_PI / 180;
+  o->accel_noise_rad_s2 = accel_deg * kDeg;
   r.get("min_updates", &o->min_updates);
-  double max_sigma_deg = o->max_rate_sigma_rad_s * 180 / M_PI;
+  double max_sigma_deg = o->max_rate_sigma_rad_s / kDeg;
   r.get("max_rate_sigma_deg_s", &max_sigma_deg);
-  o->max_rate_sigma_rad_s = max_sigma_deg * M_PI / 180;
+  o->max_rate_sigma_rad_s = max_sigma_deg * kDeg;
 }
 
 void readDetector(Section d, vision::TrackerOptions* o) {

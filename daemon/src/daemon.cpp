@@ -17,10 +17,10 @@
 #include <sstream>
 #include <vector>
 
+#include "gonio/base/clock.h"
 #include "gonio/bus/can/socketcan.h"
 #include "gonio/camera/factory.h"
 #include "gonio/daemon/axis_runner.h"
-#include "gonio/daemon/clock.h"
 #include "gonio/daemon/command_dispatch.h"
 #include "gonio/daemon/session_log.h"
 #include "gonio/daemon/staleness.h"
@@ -77,6 +77,7 @@ class Daemon {
   void noteMeasurement(bus::Measurement* m);
   void publish(const bus::Measurement& m);
   void tick();
+  void logDroppedMeasurements();
   void checkStale(size_t axis, std::int64_t now);
   void feedWatchdog(std::int64_t now);
   void reload();
@@ -100,7 +101,8 @@ class Daemon {
   std::mutex mu_;                         // guards pending_
   std::deque<bus::Measurement> pending_;  // measure threads -> loop
   static constexpr size_t kPendingMax = 1024;
-  std::uint64_t pending_dropped_ = 0;
+  std::uint64_t pending_dropped_ = 0;  // under mu_
+  std::uint64_t pending_dropped_logged_ = 0;
 
   struct AxisLive {
     explicit AxisLive(std::int64_t stale_timeout_ns) : staleness(stale_timeout_ns) {}
@@ -227,7 +229,7 @@ void Daemon::startAxes() {
   const std::int64_t stale_ns = std::int64_t{cfg_.stale_timeout_ms} * 1'000'000;
   live_.assign(axes_.size(), AxisLive(stale_ns));
   last_heartbeat_.assign(axes_.size(), 0);
-  const std::int64_t now = monoNs();
+  const std::int64_t now = base::monotonicNs();
   for (auto& l : live_) l.staleness.start(now);
   for (auto& r : axes_) {
     std::string why;
@@ -257,7 +259,7 @@ void Daemon::publish(const bus::Measurement& m) {
     for (const auto& fr : encoder_->encode(m)) can_->write(fr);
   if (modbus_) modbus_->update(m);
   // t_published: after the CAN write and the Modbus update (latency benchmarks).
-  if (session_) session_->write(m, monoNs());
+  if (session_) session_->write(m, base::monotonicNs());
 }
 
 void Daemon::drain() {
@@ -305,7 +307,7 @@ void Daemon::noteMeasurement(bus::Measurement* m) {
 void Daemon::tick() {
   std::uint64_t n;
   (void)!read(timer_fd_, &n, sizeof n);
-  const std::int64_t now = monoNs();
+  const std::int64_t now = base::monotonicNs();
   for (size_t i = 0; i < axes_.size(); ++i) {
     checkStale(i, now);
     // Fixed-period CAN publishing of the latest measurement.
@@ -320,7 +322,24 @@ void Daemon::tick() {
   if (now - last_status_ > 1'000'000'000) {
     last_status_ = now;
     sd_notify(0, ("STATUS=" + statusText()).c_str());
+    if (session_) session_->flush();  // a killed goniod loses at most a second of rows
+    logDroppedMeasurements();
   }
+}
+
+// Measurements the event loop could not take in time (the pending queue was
+// full) never reached the buses or the session log: say so, once a second.
+void Daemon::logDroppedMeasurements() {
+  std::uint64_t dropped;
+  {
+    std::lock_guard lock(mu_);
+    dropped = pending_dropped_;
+  }
+  if (dropped == pending_dropped_logged_) return;
+  logLine(std::to_string(dropped - pending_dropped_logged_) +
+          " measurements dropped: the event loop fell behind the measure threads (" +
+          std::to_string(dropped) + " since start)");
+  pending_dropped_logged_ = dropped;
 }
 
 void Daemon::checkStale(size_t axis, std::int64_t now) {
@@ -380,7 +399,14 @@ void Daemon::reload() {
       logLine("axis " + a.name + ": reload refused: " + calib.error() +
               (axes_[i]->hasCalibration() ? "; the last good calibration stays in use" : ""));
     }
-    applyState(static_cast<int>(i), loadState(a));
+    // A state file refused on reload leaves the state in use (as for a
+    // calibration): falling back to the defaults would move every angle by
+    // the tare while it stays marked ok.
+    if (auto s = store_.load(a.name, a.direction); s)
+      applyState(static_cast<int>(i), s.value());
+    else
+      logLine(s.error() + "; state file refused on reload: the state in use stays (tare " +
+              std::to_string(dispatcher_.state(static_cast<int>(i)).tare_deg) + " deg)");
   }
   sd_notify(0, ("READY=1\nSTATUS=" + statusText()).c_str());
 }

@@ -1,7 +1,9 @@
 """Tare and direction over Modbus holding registers: applied on top of the
 calibration, written to the state directory, and still in force after a
-restart of goniod."""
+restart of goniod; a state file corrupted behind goniod's back is refused on
+SIGHUP and the state in use stays."""
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -46,6 +48,23 @@ def start(tmp, port):
     return g, c
 
 
+def reload_with_corrupt_state(g, c, state):
+    """SIGHUP with a state file goniod cannot trust: refused, logged, the state in
+    use kept (falling back to tare 0 would move the angle and keep it ok)."""
+    with open(state, "w") as f:
+        f.write("tare_deg: 2.5\ndirection: 2\nenabled: true\n")
+    g.signal(signal.SIGHUP)
+    if not g.read_notify("READY=1", timeout=10):
+        fail("no READY=1 after SIGHUP; stderr:\n" + g.log())
+    time.sleep(0.3)
+    a = settle(c)
+    if abs(a + 5.0) > 0.02:
+        fail(f"after a reload with a corrupt state file the angle is {a}, expected -5 (state kept)")
+    if "state file refused on reload" not in g.log():
+        fail("the refused state file is not logged; stderr:\n" + g.log())
+    return a
+
+
 def main():
     tmp = tempfile.mkdtemp(prefix="goniod-tare-")
     port = free_port()
@@ -83,7 +102,9 @@ def main():
         a4 = settle(c)
         if abs(a4 + 5.0) > 0.02:
             fail(f"after restart the angle is {a4}, expected -5 (tare and direction kept)")
-        print(f"ok: tare {a1:+.4f}, direction {a2:+.4f}, offset {a3:+.4f}, after restart {a4:+.4f} deg")
+        a5 = reload_with_corrupt_state(g, c, os.path.join(tmp, "state", "rudder.state.yaml"))
+        print(f"ok: tare {a1:+.4f}, direction {a2:+.4f}, offset {a3:+.4f}, after restart {a4:+.4f}, "
+              f"after a refused reload {a5:+.4f} deg")
     finally:
         c.close()
         g.stop()

@@ -1,9 +1,9 @@
 // goniod's configuration (config/goniod.yaml documents every key). Each
 // section is a struct with defaults and a validate() whose message names the
 // key as goniod.yaml spells it and the bad value (AxisConfig's keys relative
-// to its entry in `axes`); loadConfig() maps the keys, calls
-// DaemonConfig::validate() and names the file. Relative paths: inputs (calibration,
-// scene, image folders, state_dir) are relative to the config file's folder;
+// to its entry in `axes`); loadConfig() maps the keys, reports
+// DaemonConfig::problems() (the first, and how many more) and names the file. Relative paths:
+// inputs (calibration, scene, image folders, state_dir) are relative to the config file's folder;
 // outputs (logs) to the working directory.
 #pragma once
 

@@ -1,7 +1,7 @@
 // Staleness of one axis: no fresh (valid) measurement within the timeout.
 // A stale axis is said so at once and then every `repeat` interval, so no
 // bus keeps showing an old angle as ok. Time is passed in (monotonic ns), so
-// the tracker runs on any clock (monoNs() in goniod, a counter in tests).
+// the tracker runs on any clock (base::monotonicNs() in goniod, a counter in tests).
 #pragma once
 
 #include <cstdint>
