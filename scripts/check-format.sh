@@ -17,5 +17,8 @@ done
 if [ -n "$bad" ]; then
   echo "check-format: not clang-formatted:$bad" >&2
   echo "check-format: fix with: clang-format -i$bad" >&2
+else
+  echo "check-format: clang-format failed on the tree as a whole but on no file alone:" >&2
+  git ls-files '*.cpp' '*.h' | xargs clang-format --dry-run --Werror >/dev/null
 fi
 exit 1

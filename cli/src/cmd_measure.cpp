@@ -29,10 +29,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The default of --jobs: every core.
-int allCores() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
-
 constexpr int kMaxJobs = 1024;
+
+// The default of --jobs: every core (at most kMaxJobs, so the default is
+// always a value --jobs accepts).
+int allCores() {
+  return static_cast<int>(
+      std::clamp(std::thread::hardware_concurrency(), 1u, static_cast<unsigned>(kMaxJobs)));
+}
 
 struct MeasureArgs {
   std::string calibration, out;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "gonio/base/units.h"
 #include "synthetic.h"
 
 using namespace gonio::vision;
@@ -13,7 +14,7 @@ using gonio::test::Scene;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 Pose poseOf(const Eigen::Isometry3d& T) { return {T.linear(), T.translation()}; }
 

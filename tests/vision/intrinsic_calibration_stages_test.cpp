@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "gonio/base/units.h"
 #include "synthetic.h"
 
 using namespace gonio::vision;
@@ -13,7 +14,7 @@ using gonio::test::Scene;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using gonio::base::kDeg;
 
 // Exact views of the board turning about the oblique scene's axis: the board
 // tilts by a different amount in each, enough for Zhang's closed form.

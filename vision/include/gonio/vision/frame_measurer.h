@@ -1,4 +1,4 @@
-// One frame to one answer (ARCHITECTURE.md, "Measurement"): find the target's
+// One frame to one answer (docs/ARCHITECTURE.md, "One frame"): find the target's
 // corners (track them from the expected angle after a lock, or detect them),
 // turn them into an angle (labeled refinement, or Algorithm 1), then the one
 // gate of AngleEstimator::gate with every check. goniod (both `tracking`

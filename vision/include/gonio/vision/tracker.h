@@ -1,4 +1,4 @@
-// Frame-to-frame tracking of the target (ARCHITECTURE.md, "Measurement"):
+// Frame-to-frame tracking of the target (docs/ARCHITECTURE.md, "One frame"):
 // after a lock, predict every corner from the expected angle and refine it
 // locally (refineCorners). The labeled corners then go through the same gate
 // as Algorithm 1's (FrameMeasurer). Pure: no clocks, no I/O.
