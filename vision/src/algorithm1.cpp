@@ -12,13 +12,6 @@
 
 namespace gonio::vision {
 
-struct AngleEstimator::Candidate {
-  int point;   // image point j
-  int target;  // target point i
-  double score_mm;
-  double theta;
-};
-
 namespace {
 
 using gonio::base::kDeg;

@@ -106,7 +106,17 @@ class AngleEstimator {
   const AngleEstimatorOptions& options() const { return options_; }
 
  private:
-  struct Candidate;
+  // For tests only (tests/vision/angle_estimator_stages_test.cpp): reaches the
+  // private stages of Algorithm 1 below so each can be tested on its own.
+  friend class AngleEstimatorStages;
+  // A possible match of Algorithm 1: image point j may be target point i, at
+  // circle score score_mm (Dong eq. 19), implying the angle theta (eq. 20).
+  struct Candidate {
+    int point;   // image point j
+    int target;  // target point i
+    double score_mm;
+    double theta;
+  };
   // Residual uv - projection of target point `id` under R = R_cw Rz(theta),
   // and (if J) its derivative d(projection)/d(theta); dR = R_cw Rz'(theta).
   Eigen::Vector2d residual(const Eigen::Matrix3d& R, const Eigen::Matrix3d& dR, int id,
