@@ -154,6 +154,14 @@ TEST(AngleEstimatorStages, EveryPointsTrueTargetIsACandidateAtItsAngle) {
       std::vector<int> found(o.uv.size(), 0);
       for (const Candidate& c : cand) {
         EXPECT_LE(c.score_mm, tau_m);
+        // In the plane of its own target the ray hits that target's world
+        // position: the score is the difference of the two radii.
+        const Eigen::Vector3d P_true = worldAt(s.truth, o.ids[c.point], 0);
+        const Eigen::Vector3d P_cand = worldAt(s.truth, c.target, 0);
+        if (std::abs(P_cand.z() - P_true.z()) < 1e-9) {
+          EXPECT_NEAR(c.score_mm, std::abs(P_true.head<2>().norm() - P_cand.head<2>().norm()),
+                      1e-6);
+        }
         if (c.target != o.ids[c.point]) continue;
         EXPECT_LT(c.score_mm, 1e-6) << deg << " deg, point " << c.point;
         EXPECT_LT(angleDistance(c.theta, deg * kDeg), 1e-7) << deg << " deg, point " << c.point;
@@ -316,6 +324,31 @@ TEST(AngleEstimatorStages, SpuriousPointsAtTheTruePeakStayUnmatched) {
     ASSERT_EQ(r.status, AngleStatus::kOk) << deg;
     EXPECT_EQ(r.match, o.ids) << deg;
     EXPECT_LT(angleDistance(r.theta_rad, deg * kDeg), 5 * r.sigma_rad) << deg;
+  }
+}
+
+TEST(AngleEstimatorStages, TheRematchRecoversACornerTheCircleScoreRejected) {
+  const Scene s = gonio::test::inPlaneScene();
+  const AngleEstimator est(s.truth);
+  const AngleEstimatorStages st(est);
+  const double tau_m = 1.0;  // mm
+  std::mt19937_64 rng(19);
+  for (double deg : {-75.2, 48.6}) {
+    Observed o = observe(s.truth, deg * kDeg, 0.0, rng);
+    // Image point 0 seen 1.5 mm farther from the axis than its target point:
+    // outside tau_m of its circle, yet under 3 px (outlier_px) from where
+    // the board at the true angle puts it.
+    const int id = o.ids[0];
+    Eigen::Vector3d X = worldAt(s.truth, id, deg * kDeg);
+    X.head<2>() *= 1 + 1.5 / X.head<2>().norm();
+    o.uv[0] = project(s.truth.camera,
+                      s.truth.axis.R_cam_from_world() * X + s.truth.axis.T_cam_from_world);
+    const auto cand = st.circleCandidates(o.uv, tau_m);
+    for (const Candidate& c : cand) ASSERT_FALSE(c.point == 0 && c.target == id) << deg;
+    const AngleResult r = st.hypothesisAtPeak(cand, o.uv, std::lround(deg) * kDeg);
+    ASSERT_EQ(r.status, AngleStatus::kOk) << deg;
+    EXPECT_EQ(r.match, o.ids) << deg;
+    EXPECT_LT(angleDistance(r.theta_rad, deg * kDeg), 0.01 * kDeg) << deg;
   }
 }
 
