@@ -102,28 +102,176 @@ std::vector<Eigen::Vector2d> projectAll(const AxisCalibration& c, double theta) 
   return uv;
 }
 
-struct Row {
-  double sigma;
-  double mean_e_deg = 0, rms_deg = 0, crb_rms_deg = 0, crb_meas_deg = 0;
+// What one row adds up over its trials.
+struct Tally {
+  double sum_e = 0, sum2 = 0, sum_var = 0, sum_meas = 0, sum_sigma2 = 0, gated_max = 0;
+  int blunders = 0, gated_answered = 0, gated_gross = 0;
+  int nerr = 0, nvar = 0, ntrial = 0;
   int answered = 0, total = 0, gross_ok = 0;
   double calib_ms = 0, est_us = 0;
 };
+
+// One trial's random source and distributions, shared by its calibration
+// views and its test angles (the draws stay in the protocol's order).
+struct Draws {
+  std::mt19937_64 rng;
+  std::uniform_real_distribution<double> U;
+  std::normal_distribution<double> N{0, 1};
+};
+
+bool parseArgs(int argc, char** argv, int* trials, std::string* mode) {
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--trials") && i + 1 < argc)
+      *trials = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc)
+      *mode = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: dong_accuracy [--trials N] [--mode sequence|known|both]\n");
+      return false;
+    }
+  }
+  return true;
+}
+
+// The views at the angles `calib` (reference first), noise sigma on every point.
+std::vector<LabeledView> calibrationViews(const AxisCalibration& truth,
+                                          const std::vector<double>& calib, double sigma,
+                                          Draws& d) {
+  std::vector<LabeledView> views;
+  for (size_t v = 0; v < calib.size(); ++v) {
+    LabeledView lv;
+    lv.name = "c" + std::to_string(v);
+    const auto uv = projectAll(truth, calib[v]);
+    for (size_t k = 0; k < uv.size(); ++k) {
+      lv.ids.push_back(static_cast<int>(k));
+      lv.uv.push_back(uv[k] + sigma * Eigen::Vector2d(d.N(d.rng), d.N(d.rng)));
+    }
+    views.push_back(std::move(lv));
+  }
+  return views;
+}
+
+// Gates scaled to the simulated noise: the paper's protocol measures
+// every test angle; the default gates are for a real detector (~0.05 px).
+FrameMeasurerOptions measurerOptions(double sigma) {
+  AngleEstimatorOptions eo;
+  eo.max_rms_px = 1.5 + 3 * sigma;
+  // Answer only where the estimate's own sigma (test frame + calibration)
+  // keeps a 0.5 deg error beyond 4 sigma.
+  eo.max_sigma_deg = 90;  // gate applied below, so both views come from one run
+  eo.outlier_px = 3 + 4 * sigma;
+  FrameMeasurerOptions fo;
+  fo.estimator = eo;
+  return fo;
+}
+
+// One answered test angle `beta` with result `r` into the tally.
+void tallyAnswer(const AxisCalibration& truth, const Bound& bound, double beta,
+                 const AngleResult& r, double* e, Tally* t) {
+  const double err_deg = std::abs(wrapAngle(r.theta_rad - beta)) / kDeg;
+  if (err_deg > 0.5 && err_deg > 5 * r.sigma_rad / kDeg) ++t->blunders;
+  if (r.sigma_rad <= kGateDeg * kDeg) {
+    ++t->gated_answered;
+    t->gated_max = std::max(t->gated_max, err_deg);
+    if (err_deg > 0.5) ++t->gated_gross;
+  }
+  double meas = 0;  // bound over the answered frames: like with like
+  t->sum_var += testVariance(truth, bound, beta, &meas);
+  t->sum_meas += meas;
+  ++t->nvar;
+  t->sum_sigma2 += r.sigma_rad * r.sigma_rad;
+  ++t->answered;
+  const double err = std::abs(wrapAngle(r.theta_rad - beta)) / kDeg;
+  if (err > 0.5) ++t->gross_ok;
+  *e = std::max(*e, err);
+  t->sum2 += err * err;
+  ++t->nerr;
+}
+
+// 100 test angles, shuffled noisy points, measured with `est`; returns the
+// trial's max error (deg) and adds the mean time per angle to t->est_us.
+double testAngles(const AxisCalibration& truth, const FrameMeasurer& est, const Bound& bound,
+                  double sigma, Draws& d, Tally* t) {
+  double e = 0;
+  std::chrono::duration<double, std::micro> est_time{0};
+  for (int k = 0; k < 100; ++k) {
+    const double beta = d.U(d.rng) * kDeg;
+    auto uv = projectAll(truth, beta);
+    for (auto& p : uv) p += sigma * Eigen::Vector2d(d.N(d.rng), d.N(d.rng));
+    std::shuffle(uv.begin(), uv.end(), d.rng);
+    const auto t1 = std::chrono::steady_clock::now();
+    const AngleResult r = est.measurePoints(uv);
+    est_time += std::chrono::steady_clock::now() - t1;
+    ++t->total;
+    if (!r.ok()) continue;
+    tallyAnswer(truth, bound, beta, r, &e, t);
+  }
+  t->est_us += est_time.count() / 100;
+  return e;
+}
+
+// One trial: calibrate from 10 random views + the reference, then the test angles.
+void runTrial(const AxisCalibration& truth, bool known, const std::vector<int>& free_intr,
+              double lo, double hi, double sigma, int trial, Tally* t) {
+  Draws d{std::mt19937_64(1000 * trial + static_cast<int>(sigma * 100) + (known ? 7 : 0)),
+          std::uniform_real_distribution<double>(lo, hi)};
+  std::vector<double> calib = {0.0};
+  for (int i = 0; i < 10; ++i) calib.push_back(d.U(d.rng) * kDeg);
+  const std::vector<LabeledView> views = calibrationViews(truth, calib, sigma, d);
+  AxisCalibrationOptions o;
+  if (known) o.intrinsics = truth.camera;
+  const auto t0 = std::chrono::steady_clock::now();
+  const AxisCalibrationResult cal = calibrateAxis(truth.target, views, 640, 480, o);
+  t->calib_ms +=
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (!cal.ok) {
+    std::fprintf(stderr, "trial %d sigma %.1f: calibration failed: %s\n", trial, sigma,
+                 cal.error.c_str());
+    return;
+  }
+  ++t->ntrial;
+  const Bound bound = calibrationBound(truth, calib, free_intr);
+  const FrameMeasurer est(cal.calibration, measurerOptions(sigma));
+  t->sum_e += testAngles(truth, est, bound, sigma, d, t);
+}
+
+void printHeader(bool known, int trials) {
+  std::printf("\n### Intrinsics %s (m = 10 + reference, 100 test angles, %d trials)\n\n",
+              known ? "known and fixed" : "estimated from the rotation sequence (Dong's way)",
+              trials);
+  std::printf(
+      "| sigma px | mean e (deg) | RMS err (deg) | CRB RMS (deg) | RMS / CRB | CRB test frame "
+      "only (deg) | reported sigma RMS (deg) | answered | ok with err > 0.5 deg | blunders (> "
+      "0.5 deg and > 5 sigma) | answered, gate sigma <= 0.125 deg | max err gated (deg) | gated "
+      "ok with err > 0.5 deg | calib ms | angle us |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+}
+
+void printRow(double sigma, int trials, const Tally& t) {
+  const double mean_e_deg = t.sum_e / std::max(1, t.ntrial);
+  const double rms_deg = std::sqrt(t.sum2 / std::max(1, t.nerr));
+  const double crb_rms_deg = sigma * std::sqrt(t.sum_var / std::max(1, t.nvar)) / kDeg;
+  const double crb_meas_deg = sigma * std::sqrt(t.sum_meas / std::max(1, t.nvar)) / kDeg;
+  const double calib_ms = t.calib_ms / trials;
+  const double est_us = t.est_us / std::max(1, t.ntrial);
+  char ratio[32] = "-";
+  if (sigma > 0 && t.nvar > 0) std::snprintf(ratio, sizeof ratio, "%.3f", rms_deg / crb_rms_deg);
+  const double rep = std::sqrt(t.sum_sigma2 / std::max(1, t.nvar)) / kDeg;
+  std::printf(
+      "| %.1f | %.4f | %.4f | %.4f | %s | %.4f | %.4f | %d/%d | %d | %d | %d/%d | %.4f | %d | "
+      "%.1f | %.0f |\n",
+      sigma, mean_e_deg, rms_deg, crb_rms_deg, ratio, crb_meas_deg, rep, t.answered, t.total,
+      t.gross_ok, t.blunders, t.gated_answered, t.total, t.gated_max, t.gated_gross, calib_ms,
+      est_us);
+  std::fflush(stdout);
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   int trials = 100;
   std::string mode = "both";
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--trials") && i + 1 < argc)
-      trials = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc)
-      mode = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: dong_accuracy [--trials N] [--mode sequence|known|both]\n");
-      return 2;
-    }
-  }
+  if (!parseArgs(argc, argv, &trials, &mode)) return 2;
   auto scene = cli::makeScene("dong", cli::nominalTarget());
   if (!scene) {
     std::fprintf(stderr, "dong_accuracy: %s\n", scene.error().c_str());
@@ -140,113 +288,12 @@ int main(int argc, char** argv) {
     const bool known = md == "known";
     std::vector<int> free_intr;
     if (!known) free_intr = {0, 1, 2, 3, 4, 5, 6, 7};  // k3 fixed (AxisCalibrationOptions::fix_k3)
-    std::printf("\n### Intrinsics %s (m = 10 + reference, 100 test angles, %d trials)\n\n",
-                known ? "known and fixed" : "estimated from the rotation sequence (Dong's way)",
-                trials);
-    std::printf(
-        "| sigma px | mean e (deg) | RMS err (deg) | CRB RMS (deg) | RMS / CRB | CRB test frame "
-        "only (deg) | reported sigma RMS (deg) | answered | ok with err > 0.5 deg | blunders (> "
-        "0.5 deg and > 5 sigma) | answered, gate sigma <= 0.125 deg | max err gated (deg) | gated "
-        "ok with err > 0.5 deg | calib ms | angle us |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    printHeader(known, trials);
     for (double sigma : sigmas) {
-      Row row{sigma};
-      double sum_e = 0, sum2 = 0, sum_var = 0, sum_meas = 0, sum_sigma2 = 0, gated_max = 0;
-      int blunders = 0, gated_answered = 0, gated_gross = 0;
-      int nerr = 0, nvar = 0, ntrial = 0;
-      for (int trial = 0; trial < trials; ++trial) {
-        std::mt19937_64 rng(1000 * trial + static_cast<int>(sigma * 100) + (known ? 7 : 0));
-        std::uniform_real_distribution<double> U(lo, hi);
-        std::normal_distribution<double> N(0, 1);
-        std::vector<double> calib = {0.0};
-        for (int i = 0; i < 10; ++i) calib.push_back(U(rng) * kDeg);
-        std::vector<LabeledView> views;
-        for (size_t v = 0; v < calib.size(); ++v) {
-          LabeledView lv;
-          lv.name = "c" + std::to_string(v);
-          const auto uv = projectAll(truth, calib[v]);
-          for (size_t k = 0; k < uv.size(); ++k) {
-            lv.ids.push_back(static_cast<int>(k));
-            lv.uv.push_back(uv[k] + sigma * Eigen::Vector2d(N(rng), N(rng)));
-          }
-          views.push_back(std::move(lv));
-        }
-        AxisCalibrationOptions o;
-        if (known) o.intrinsics = truth.camera;
-        const auto t0 = std::chrono::steady_clock::now();
-        const AxisCalibrationResult cal = calibrateAxis(truth.target, views, 640, 480, o);
-        row.calib_ms +=
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                .count();
-        if (!cal.ok) {
-          std::fprintf(stderr, "trial %d sigma %.1f: calibration failed: %s\n", trial, sigma,
-                       cal.error.c_str());
-          continue;
-        }
-        ++ntrial;
-        const Bound bound = calibrationBound(truth, calib, free_intr);
-        // Gates scaled to the simulated noise: the paper's protocol measures
-        // every test angle; the default gates are for a real detector (~0.05 px).
-        AngleEstimatorOptions eo;
-        eo.max_rms_px = 1.5 + 3 * sigma;
-        // Answer only where the estimate's own sigma (test frame + calibration)
-        // keeps a 0.5 deg error beyond 4 sigma.
-        eo.max_sigma_deg = 90;  // gate applied below, so both views come from one run
-        eo.outlier_px = 3 + 4 * sigma;
-        FrameMeasurerOptions fo;
-        fo.estimator = eo;
-        const FrameMeasurer est(cal.calibration, fo);
-        double e = 0;
-        std::chrono::duration<double, std::micro> est_time{0};
-        for (int k = 0; k < 100; ++k) {
-          const double beta = U(rng) * kDeg;
-          auto uv = projectAll(truth, beta);
-          for (auto& p : uv) p += sigma * Eigen::Vector2d(N(rng), N(rng));
-          std::shuffle(uv.begin(), uv.end(), rng);
-          const auto t1 = std::chrono::steady_clock::now();
-          const AngleResult r = est.measurePoints(uv);
-          est_time += std::chrono::steady_clock::now() - t1;
-          ++row.total;
-          if (!r.ok()) continue;
-          const double err_deg = std::abs(wrapAngle(r.theta_rad - beta)) / kDeg;
-          if (err_deg > 0.5 && err_deg > 5 * r.sigma_rad / kDeg) ++blunders;
-          if (r.sigma_rad <= kGateDeg * kDeg) {
-            ++gated_answered;
-            gated_max = std::max(gated_max, err_deg);
-            if (err_deg > 0.5) ++gated_gross;
-          }
-          double meas = 0;  // bound over the answered frames: like with like
-          sum_var += testVariance(truth, bound, beta, &meas);
-          sum_meas += meas;
-          ++nvar;
-          sum_sigma2 += r.sigma_rad * r.sigma_rad;
-          ++row.answered;
-          const double err = std::abs(wrapAngle(r.theta_rad - beta)) / kDeg;
-          if (err > 0.5) ++row.gross_ok;
-          e = std::max(e, err);
-          sum2 += err * err;
-          ++nerr;
-        }
-        row.est_us += est_time.count() / 100;
-        sum_e += e;
-      }
-      row.mean_e_deg = sum_e / std::max(1, ntrial);
-      row.rms_deg = std::sqrt(sum2 / std::max(1, nerr));
-      row.crb_rms_deg = sigma * std::sqrt(sum_var / std::max(1, nvar)) / kDeg;
-      row.crb_meas_deg = sigma * std::sqrt(sum_meas / std::max(1, nvar)) / kDeg;
-      row.calib_ms /= trials;
-      row.est_us /= std::max(1, ntrial);
-      char ratio[32] = "-";
-      if (sigma > 0 && nvar > 0)
-        std::snprintf(ratio, sizeof ratio, "%.3f", row.rms_deg / row.crb_rms_deg);
-      const double rep = std::sqrt(sum_sigma2 / std::max(1, nvar)) / kDeg;
-      std::printf(
-          "| %.1f | %.4f | %.4f | %.4f | %s | %.4f | %.4f | %d/%d | %d | %d | %d/%d | %.4f | %d | "
-          "%.1f | %.0f |\n",
-          sigma, row.mean_e_deg, row.rms_deg, row.crb_rms_deg, ratio, row.crb_meas_deg, rep,
-          row.answered, row.total, row.gross_ok, blunders, gated_answered, row.total, gated_max,
-          gated_gross, row.calib_ms, row.est_us);
-      std::fflush(stdout);
+      Tally t;
+      for (int trial = 0; trial < trials; ++trial)
+        runTrial(truth, known, free_intr, lo, hi, sigma, trial, &t);
+      printRow(sigma, trials, t);
     }
   }
   return 0;
