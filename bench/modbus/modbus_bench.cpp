@@ -123,6 +123,80 @@ std::vector<double> timeUpdates(gm::ModbusServer& server, double seconds) {
   return us;
 }
 
+// Raw cost of update(): a tight loop, mean only.
+void printTightLoop(gm::ModbusServer& server) {
+  constexpr int kN = 5000000;
+  auto m = sample(1);
+  const auto t0 = Clock::now();
+  for (int k = 0; k < kN; ++k) {
+    m.counter = static_cast<std::uint32_t>(k);
+    server.update(m);
+  }
+  const double ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / kN;
+  std::printf("update() tight loop, no clients: %.1f ns per call\n\n", ns);
+}
+
+// update() call by call while 0, 4 and 32 clients poll flat out.
+void printUpdateWhilePolled(gm::ModbusServer& server, int port, double seconds) {
+  std::printf("| update() while | calls | p50 us | p99 us | max us |\n|---|---|---|---|---|\n");
+  for (int clients : {0, 4, 32}) {
+    std::thread load;
+    if (clients > 0) load = std::thread([&] { pollFlatOut(port, clients, seconds); });
+    const auto us = timeUpdates(server, seconds);
+    const auto p = percentiles(us);
+    if (load.joinable()) load.join();
+    std::printf("| %d clients poll flat out | %zu | %.2f | %.2f | %.1f |\n", clients, us.size(),
+                p.p50, p.p99, p.max);
+  }
+}
+
+// Request latency and throughput with 1, 8 and 32 clients polling flat out.
+void printPollThroughput(int port, double seconds) {
+  std::printf(
+      "\n| clients polling flat out | requests/s | p50 us | p99 us | max us "
+      "|\n|---|---|---|---|---|\n");
+  for (int clients : {1, 8, 32}) {
+    const auto lat = pollFlatOut(port, clients, seconds);
+    const auto p = percentiles(lat);
+    std::printf("| %d | %.0f | %.1f | %.1f | %.0f |\n", clients, lat.size() / seconds, p.p50, p.p99,
+                p.max);
+  }
+}
+
+// update() -> visible to a client polling every 1 ms.
+void printVisibleLatency(gm::ModbusServer& server, int port, double seconds) {
+  std::atomic<std::uint32_t> published{0};
+  std::atomic<bool> done{false};
+  std::vector<std::int64_t> t_publish(1 << 16, 0);
+  std::thread writer([&] {
+    for (std::uint32_t k = 1; k < t_publish.size() && !done.load(); ++k) {
+      t_publish[k] = gonio::base::monotonicNs();
+      server.update(sample(k));
+      published = k;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  });
+  std::vector<double> seen_ms;
+  const int fd = connectTo(port);
+  std::uint32_t last = 0;
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  for (std::uint16_t tid = 0; Clock::now() < end; ++tid) {
+    const std::uint32_t k = readBlock(fd, tid);
+    const std::int64_t now = gonio::base::monotonicNs();
+    if (k != last && k > 0 && k < t_publish.size()) seen_ms.push_back((now - t_publish[k]) / 1e6);
+    last = k;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  done = true;
+  writer.join();
+  ::close(fd);
+  const auto p = percentiles(seen_ms);
+  std::printf(
+      "\nupdate() -> seen by a client polling every 1 ms: %zu updates, p50 %.2f ms, p99 %.2f ms, "
+      "max %.2f ms\n",
+      seen_ms.size(), p.p50, p.p99, p.max);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,74 +211,10 @@ int main(int argc, char** argv) {
   }
   const int port = server.boundPort();
   server.update(sample(0));
-
-  // Raw cost of update(): a tight loop, mean only.
-  {
-    constexpr int kN = 5000000;
-    auto m = sample(1);
-    const auto t0 = Clock::now();
-    for (int k = 0; k < kN; ++k) {
-      m.counter = static_cast<std::uint32_t>(k);
-      server.update(m);
-    }
-    const double ns = std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / kN;
-    std::printf("update() tight loop, no clients: %.1f ns per call\n\n", ns);
-  }
-
-  std::printf("| update() while | calls | p50 us | p99 us | max us |\n|---|---|---|---|---|\n");
-  for (int clients : {0, 4, 32}) {
-    std::thread load;
-    if (clients > 0) load = std::thread([&] { pollFlatOut(port, clients, seconds); });
-    const auto us = timeUpdates(server, seconds);
-    const auto p = percentiles(us);
-    if (load.joinable()) load.join();
-    std::printf("| %d clients poll flat out | %zu | %.2f | %.2f | %.1f |\n", clients, us.size(),
-                p.p50, p.p99, p.max);
-  }
-
-  std::printf(
-      "\n| clients polling flat out | requests/s | p50 us | p99 us | max us "
-      "|\n|---|---|---|---|---|\n");
-  for (int clients : {1, 8, 32}) {
-    const auto lat = pollFlatOut(port, clients, seconds);
-    const auto p = percentiles(lat);
-    std::printf("| %d | %.0f | %.1f | %.1f | %.0f |\n", clients, lat.size() / seconds, p.p50, p.p99,
-                p.max);
-  }
-
-  // update() -> visible to a client polling every 1 ms.
-  {
-    std::atomic<std::uint32_t> published{0};
-    std::atomic<bool> done{false};
-    std::vector<std::int64_t> t_publish(1 << 16, 0);
-    std::thread writer([&] {
-      for (std::uint32_t k = 1; k < t_publish.size() && !done.load(); ++k) {
-        t_publish[k] = gonio::base::monotonicNs();
-        server.update(sample(k));
-        published = k;
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));
-      }
-    });
-    std::vector<double> seen_ms;
-    const int fd = connectTo(port);
-    std::uint32_t last = 0;
-    const auto end = Clock::now() + std::chrono::duration<double>(seconds);
-    for (std::uint16_t tid = 0; Clock::now() < end; ++tid) {
-      const std::uint32_t k = readBlock(fd, tid);
-      const std::int64_t now = gonio::base::monotonicNs();
-      if (k != last && k > 0 && k < t_publish.size()) seen_ms.push_back((now - t_publish[k]) / 1e6);
-      last = k;
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-    done = true;
-    writer.join();
-    ::close(fd);
-    const auto p = percentiles(seen_ms);
-    std::printf(
-        "\nupdate() -> seen by a client polling every 1 ms: %zu updates, p50 %.2f ms, p99 %.2f ms, "
-        "max %.2f ms\n",
-        seen_ms.size(), p.p50, p.p99, p.max);
-  }
+  printTightLoop(server);
+  printUpdateWhilePolled(server, port, seconds);
+  printPollThroughput(port, seconds);
+  printVisibleLatency(server, port, seconds);
   server.stop();
   return 0;
 }

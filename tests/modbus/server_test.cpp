@@ -376,6 +376,132 @@ TEST(ModbusServer, PortInUseIsAnErrorNamingTheAddress) {
       << b.error();
 }
 
+namespace {
+
+// The misbehaving clients of the abuse test, each in a loop until `done`.
+
+// Connects, sends 1 KiB of random bytes and waits for the server to hang up.
+void sendGarbage(int port, const std::atomic<bool>& done) {
+  std::mt19937 rng(1);
+  std::uint8_t junk[1024];
+  while (!done.load()) {
+    const int fd = rawConnect(port);
+    for (auto& b : junk) b = static_cast<std::uint8_t>(rng());
+    if (fd >= 0) {
+      [[maybe_unused]] ssize_t n = ::send(fd, junk, sizeof junk, MSG_NOSIGNAL);
+      closedByServer(fd, 200);
+      ::close(fd);
+    }
+  }
+}
+
+// Eight connections that send half a request, then silence.
+void sendHalfRequests(int port, const std::atomic<bool>& done) {
+  const std::uint8_t part[] = {0x00, 0x07, 0x00, 0x00, 0x00, 0x06, 0x01, 0x04};
+  while (!done.load()) {
+    std::vector<int> fds;
+    for (int i = 0; i < 8; ++i) {
+      const int fd = rawConnect(port);
+      if (fd < 0) continue;
+      [[maybe_unused]] ssize_t n = ::send(fd, part, sizeof part, MSG_NOSIGNAL);
+      fds.push_back(fd);
+    }
+    for (int fd : fds) {
+      closedByServer(fd, 400);
+      ::close(fd);
+    }
+  }
+}
+
+// Asks again and again with a small receive buffer and never reads the answers.
+void askAndNeverRead(int port, const std::atomic<bool>& done) {
+  const std::uint8_t rq[] = {0x00, 0x01, 0x00, 0x00, 0x00, 0x06,
+                             0x01, 0x04, 0x00, 0x00, 0x00, 0x7D};
+  while (!done.load()) {
+    const int fd = rawConnect(port);
+    if (fd < 0) continue;
+    const int small = 4096;
+    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+    while (!done.load()) {
+      pollfd p{fd, POLLOUT, 0};
+      if (::poll(&p, 1, 100) <= 0) continue;
+      if (p.revents & (POLLERR | POLLHUP)) break;
+      if (::send(fd, rq, sizeof rq, MSG_NOSIGNAL | MSG_DONTWAIT) < 0 && errno != EAGAIN) break;
+    }
+    ::close(fd);
+  }
+}
+
+// The measure thread: publishes at about 2 kHz (4x the 500 fps goal) until
+// `done`, timing every update() (us).
+void publishTimed(gm::ModbusServer& server, const std::atomic<bool>& done,
+                  std::vector<double>* update_us) {
+  for (std::uint32_t k = 1; !done.load(); ++k) {
+    const auto m = sample(0, k);
+    const auto t0 = Clock::now();
+    server.update(m);
+    update_us->push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+}
+
+struct GoodClientRun {
+  std::vector<double> lat_ms;  // per read
+  std::uint32_t last_counter = 0;
+  int failures = 0;
+};
+
+// The well-behaved client polls for 3 s, checking that every read shows one
+// consistent measurement and that the counter never goes back.
+GoodClientRun pollWellBehaved(ModbusClient& good) {
+  GoodClientRun run;
+  const auto end = Clock::now() + std::chrono::seconds(3);
+  while (Clock::now() < end) {
+    std::uint16_t r[reg::kUsed];
+    const auto t0 = Clock::now();
+    const int n = modbus_read_input_registers(good.ctx, 0, reg::kUsed, r);
+    run.lat_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    if (n != reg::kUsed) {
+      ++run.failures;
+      continue;
+    }
+    const std::uint32_t counter = gm::getU32(r + reg::kCounterU32, WordOrder::kHighFirst);
+    EXPECT_GE(counter, run.last_counter);
+    if (counter == 0) continue;  // before the first update()
+    // One consistent measurement, never parts of two (the seqlock).
+    const auto expect = sample(0, counter);
+    EXPECT_EQ(gm::getU64(r + reg::kSequenceU64, WordOrder::kHighFirst), expect.sequence);
+    EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kHighFirst),
+              static_cast<float>(expect.angle_deg));
+    EXPECT_EQ(gm::getF32(r + reg::kRateF32, WordOrder::kHighFirst),
+              static_cast<float>(expect.rate_deg_s));
+    run.last_counter = counter;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return run;
+}
+
+// Prints the figures of the abuse test (sorts both latency lists).
+void printAbuseFigures(std::vector<double>& lat_ms, std::vector<double>& update_us,
+                       const gm::ModbusServerStats& s) {
+  std::sort(lat_ms.begin(), lat_ms.end());
+  std::printf("well-behaved client: %zu reads, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
+              lat_ms.size(), lat_ms[lat_ms.size() / 2], lat_ms[lat_ms.size() * 99 / 100],
+              lat_ms.back());
+  std::sort(update_us.begin(), update_us.end());
+  std::printf("update(): %zu calls, p50 %.2f us, p99 %.2f us, max %.1f us\n", update_us.size(),
+              update_us[update_us.size() / 2], update_us[update_us.size() * 99 / 100],
+              update_us.back());
+  std::printf("server: accepted %llu, refused %llu, dropped %llu, requests %llu, exceptions %llu\n",
+              static_cast<unsigned long long>(s.connections_accepted),
+              static_cast<unsigned long long>(s.connections_refused),
+              static_cast<unsigned long long>(s.clients_dropped),
+              static_cast<unsigned long long>(s.requests),
+              static_cast<unsigned long long>(s.exceptions));
+}
+
+}  // namespace
+
 // The abuse test: garbage senders, half requests, clients that never read
 // their answers and a burst of 50 idle connections, all at once, while a
 // well-behaved libmodbus client polls and a "measure thread" calls update()
@@ -390,66 +516,13 @@ TEST(ModbusServer, MisbehavingClientsNeitherStallOthersNorBlockUpdate) {
   const int port = server.boundPort();
   std::atomic<bool> done{false};
 
-  // The measure thread publishes at about 2 kHz (4x the 500 fps goal).
   std::vector<double> update_us;
   update_us.reserve(20000);
-  std::thread measure([&] {
-    for (std::uint32_t k = 1; !done.load(); ++k) {
-      const auto m = sample(0, k);
-      const auto t0 = Clock::now();
-      server.update(m);
-      update_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
-      std::this_thread::sleep_for(std::chrono::microseconds(500));
-    }
-  });
-
+  std::thread measure([&] { publishTimed(server, done, &update_us); });
   std::vector<std::thread> abusers;
-  abusers.emplace_back([&] {  // garbage
-    std::mt19937 rng(1);
-    std::uint8_t junk[1024];
-    while (!done.load()) {
-      const int fd = rawConnect(port);
-      for (auto& b : junk) b = static_cast<std::uint8_t>(rng());
-      if (fd >= 0) {
-        [[maybe_unused]] ssize_t n = ::send(fd, junk, sizeof junk, MSG_NOSIGNAL);
-        closedByServer(fd, 200);
-        ::close(fd);
-      }
-    }
-  });
-  abusers.emplace_back([&] {  // half requests, then silence
-    const std::uint8_t part[] = {0x00, 0x07, 0x00, 0x00, 0x00, 0x06, 0x01, 0x04};
-    while (!done.load()) {
-      std::vector<int> fds;
-      for (int i = 0; i < 8; ++i) {
-        const int fd = rawConnect(port);
-        if (fd < 0) continue;
-        [[maybe_unused]] ssize_t n = ::send(fd, part, sizeof part, MSG_NOSIGNAL);
-        fds.push_back(fd);
-      }
-      for (int fd : fds) {
-        closedByServer(fd, 400);
-        ::close(fd);
-      }
-    }
-  });
-  abusers.emplace_back([&] {  // asks and never reads
-    const std::uint8_t rq[] = {0x00, 0x01, 0x00, 0x00, 0x00, 0x06,
-                               0x01, 0x04, 0x00, 0x00, 0x00, 0x7D};
-    while (!done.load()) {
-      const int fd = rawConnect(port);
-      if (fd < 0) continue;
-      const int small = 4096;
-      setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
-      while (!done.load()) {
-        pollfd p{fd, POLLOUT, 0};
-        if (::poll(&p, 1, 100) <= 0) continue;
-        if (p.revents & (POLLERR | POLLHUP)) break;
-        if (::send(fd, rq, sizeof rq, MSG_NOSIGNAL | MSG_DONTWAIT) < 0 && errno != EAGAIN) break;
-      }
-      ::close(fd);
-    }
-  });
+  abusers.emplace_back([&] { sendGarbage(port, done); });
+  abusers.emplace_back([&] { sendHalfRequests(port, done); });
+  abusers.emplace_back([&] { askAndNeverRead(port, done); });
   std::vector<int> burst;
   abusers.emplace_back([&] {  // 50 connections at once that stay idle
     for (int i = 0; i < 50; ++i) burst.push_back(rawConnect(port));
@@ -457,57 +530,18 @@ TEST(ModbusServer, MisbehavingClientsNeitherStallOthersNorBlockUpdate) {
 
   ModbusClient good(port);
   ASSERT_TRUE(good.connected);
-  std::vector<double> lat_ms;
-  std::uint32_t last_counter = 0;
-  int failures = 0;
-  const auto end = Clock::now() + std::chrono::seconds(3);
-  while (Clock::now() < end) {
-    std::uint16_t r[reg::kUsed];
-    const auto t0 = Clock::now();
-    const int n = modbus_read_input_registers(good.ctx, 0, reg::kUsed, r);
-    lat_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-    if (n != reg::kUsed) {
-      ++failures;
-      continue;
-    }
-    const std::uint32_t counter = gm::getU32(r + reg::kCounterU32, WordOrder::kHighFirst);
-    EXPECT_GE(counter, last_counter);
-    if (counter == 0) continue;  // before the first update()
-    // One consistent measurement, never parts of two (the seqlock).
-    const auto expect = sample(0, counter);
-    EXPECT_EQ(gm::getU64(r + reg::kSequenceU64, WordOrder::kHighFirst), expect.sequence);
-    EXPECT_EQ(gm::getF32(r + reg::kAngleF32, WordOrder::kHighFirst),
-              static_cast<float>(expect.angle_deg));
-    EXPECT_EQ(gm::getF32(r + reg::kRateF32, WordOrder::kHighFirst),
-              static_cast<float>(expect.rate_deg_s));
-    last_counter = counter;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
+  GoodClientRun run = pollWellBehaved(good);
   done = true;
   measure.join();
   for (auto& t : abusers) t.join();
   for (int fd : burst)
     if (fd >= 0) ::close(fd);
 
-  std::sort(lat_ms.begin(), lat_ms.end());
-  const double p50 = lat_ms[lat_ms.size() / 2], p99 = lat_ms[lat_ms.size() * 99 / 100],
-               worst = lat_ms.back();
   const auto s = server.stats();
-  std::printf("well-behaved client: %zu reads, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
-              lat_ms.size(), p50, p99, worst);
-  std::sort(update_us.begin(), update_us.end());
-  std::printf("update(): %zu calls, p50 %.2f us, p99 %.2f us, max %.1f us\n", update_us.size(),
-              update_us[update_us.size() / 2], update_us[update_us.size() * 99 / 100],
-              update_us.back());
-  std::printf("server: accepted %llu, refused %llu, dropped %llu, requests %llu, exceptions %llu\n",
-              static_cast<unsigned long long>(s.connections_accepted),
-              static_cast<unsigned long long>(s.connections_refused),
-              static_cast<unsigned long long>(s.clients_dropped),
-              static_cast<unsigned long long>(s.requests),
-              static_cast<unsigned long long>(s.exceptions));
-  EXPECT_EQ(failures, 0);
-  EXPECT_GT(last_counter, 0u);
-  EXPECT_LT(worst, 250.0);
+  printAbuseFigures(run.lat_ms, update_us, s);
+  EXPECT_EQ(run.failures, 0);
+  EXPECT_GT(run.last_counter, 0u);
+  EXPECT_LT(run.lat_ms.back(), 250.0);
   EXPECT_LT(update_us.back(), 50000.0);  // 50 ms: only preemption, never a lock or I/O
   EXPECT_GT(s.clients_dropped, 2u);
 }
