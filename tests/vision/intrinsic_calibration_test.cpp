@@ -436,10 +436,17 @@ TEST(IntrinsicCalibration, BadInputIsAnError) {
   expectError(good.views, "target", {}, 640, bad);
 }
 
-// Real images: OpenCV's left01..left14 (640x480, 9x6 inner corners). Corners
-// come from cv::findChessboardCornersSB; our calibration must agree with
-// cv::calibrateCamera on the same points.
-TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
+namespace {
+
+// The real views with their corners as our views and as OpenCV's point lists.
+struct RealViews {
+  std::vector<LabeledView> views;
+  std::vector<std::vector<cv::Point3f>> obj;
+  std::vector<std::vector<cv::Point2f>> img;
+};
+
+// OpenCV's left01..left14: the corners cv::findChessboardCornersSB finds.
+void detectRealViews(const Target& t, RealViews* rv) {
   const std::filesystem::path dir = std::string(GONIO_SOURCE_DIR) + "/tests/data/opencv-left";
   ASSERT_TRUE(std::filesystem::exists(dir)) << "no real images at " << dir;
   std::vector<std::filesystem::path> files;
@@ -447,13 +454,6 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
     if (e.path().filename().string().rfind("left", 0) == 0 && e.path().extension() == ".jpg")
       files.push_back(e.path());
   std::sort(files.begin(), files.end());
-  Target t;
-  t.cols = 9;
-  t.rows = 6;
-  t.square_mm = 25;
-  std::vector<LabeledView> views;
-  std::vector<std::vector<cv::Point3f>> obj;
-  std::vector<std::vector<cv::Point2f>> img;
   for (const auto& f : files) {
     const cv::Mat im = cv::imread(f.string(), cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(im.empty()) << f;
@@ -469,55 +469,69 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
       const Eigen::Vector3d X = t.point(k);
       o.emplace_back(float(X.x()), float(X.y()), 0.f);
     }
-    views.push_back(v);
-    obj.push_back(o);
-    img.push_back(corners);
+    rv->views.push_back(v);
+    rv->obj.push_back(o);
+    rv->img.push_back(corners);
   }
-  ASSERT_GE(views.size(), 10u);
-  cv::Mat K, D, std_intr, std_extr, per_view;
-  std::vector<cv::Mat> rv, tv;
-  const double cv_rms =
-      cv::calibrateCamera(obj, img, cv::Size(640, 480), K, D, rv, tv, std_intr, std_extr, per_view);
-  const auto r = calibrateIntrinsics(t, views, 640, 480);
-  ASSERT_TRUE(r.ok) << r.error;
+}
+
+// cv::calibrateCamera's answer: RMS, the 9 parameters in our order (fx fy cx
+// cy k1 k2 p1 p2 k3), their stddevs and the per-view RMS.
+struct OpenCVCalibration {
+  double rms = 0;
+  double params[9] = {};
+  cv::Mat std_intr, per_view;
+};
+
+OpenCVCalibration calibrateWithOpenCV(const RealViews& rv) {
+  OpenCVCalibration c;
+  cv::Mat K, D, std_extr;
+  std::vector<cv::Mat> rvecs, tvecs;
+  c.rms = cv::calibrateCamera(rv.obj, rv.img, cv::Size(640, 480), K, D, rvecs, tvecs, c.std_intr,
+                              std_extr, c.per_view);
+  const double p[9] = {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2),
+                       K.at<double>(1, 2), D.at<double>(0),    D.at<double>(1),
+                       D.at<double>(2),    D.at<double>(3),    D.at<double>(4)};
+  std::copy(p, p + 9, c.params);
+  return c;
+}
+
+// Our least-squares calibration `r` against OpenCV's on the same points:
+// RMS, focal length and principal point with their stddevs, per-view RMS.
+void expectAgreesWithOpenCV(const IntrinsicCalibrationResult& r, const OpenCVCalibration& ref,
+                            const std::vector<LabeledView>& views) {
   std::printf("%zu views. OpenCV rms %.4f px, gonio rms %.4f px (%d iterations)\n", views.size(),
-              cv_rms, r.rms_px, r.iterations);
-  const double cvp[9] = {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2),
-                         K.at<double>(1, 2), D.at<double>(0),    D.at<double>(1),
-                         D.at<double>(2),    D.at<double>(3),    D.at<double>(4)};
+              ref.rms, r.rms_px, r.iterations);
   const int cv_std_index[9] = {0, 1, 2, 3, 4, 5, 6, 7, 8};  // fx fy cx cy k1 k2 p1 p2 k3
   for (int i = 0; i < 9; ++i)
-    std::printf("  %s  opencv %12.6f +/- %10.6f   gonio %12.6f +/- %10.6f\n", kNames[i], cvp[i],
-                std_intr.at<double>(cv_std_index[i]), r.camera.params()[i], r.stddev[i]);
+    std::printf("  %s  opencv %12.6f +/- %10.6f   gonio %12.6f +/- %10.6f\n", kNames[i],
+                ref.params[i], ref.std_intr.at<double>(cv_std_index[i]), r.camera.params()[i],
+                r.stddev[i]);
   for (const auto& w : r.warnings) std::printf("  warning: %s\n", w.c_str());
-  EXPECT_NEAR(r.rms_px, cv_rms, 0.01 * cv_rms);
+  EXPECT_NEAR(r.rms_px, ref.rms, 0.01 * ref.rms);
   for (int i = 0; i < 4; ++i) {
-    EXPECT_NEAR(r.camera.params()[i], cvp[i], std_intr.at<double>(i)) << kNames[i];
+    EXPECT_NEAR(r.camera.params()[i], ref.params[i], ref.std_intr.at<double>(i)) << kNames[i];
     // Same Jacobian, different residual variance: OpenCV divides sum |r|^2 by
     // (points - parameters), we by (2 points - parameters), the number of
     // scalar residuals less the parameters; so OpenCV's stddev is larger by
     // sqrt((2N - n) / (N - n)) ~ 1.46 here.
     const double N = 54.0 * views.size(), n = 9 + 6.0 * views.size();
-    EXPECT_NEAR(r.stddev[i] / std_intr.at<double>(i), std::sqrt((N - n) / (2 * N - n)), 0.01)
+    EXPECT_NEAR(r.stddev[i] / ref.std_intr.at<double>(i), std::sqrt((N - n) / (2 * N - n)), 0.01)
         << kNames[i];
   }
   for (size_t v = 0; v < views.size(); ++v) {
-    const double cv_view = per_view.at<double>(int(v));
+    const double cv_view = ref.per_view.at<double>(int(v));
     EXPECT_NEAR(r.view_rms_px[v], cv_view, 0.05 + 0.1 * cv_view) << views[v].name;
   }
+}
 
-  // The two calibrations as camera models: D-bar far below the residual RMS.
-  const CameraIntrinsics ocv = CameraIntrinsics::fromParams(cvp, 640, 480);
-  const auto d = calibrationDistance(r.camera, ocv);
-  ASSERT_TRUE(d.ok) << d.error;
-  std::printf("D-bar(gonio, OpenCV) = %.5f px (mean %.5f)\n", d.max_px, d.mean_px);
-  EXPECT_LT(d.max_px, 0.01);
-
-  // Robust losses on real corners (RMS 0.25 px): at c = 1 px only a few
-  // corners are down-weighted (> 0.83 px for Welsch) and the focal length and
-  // principal point stay within one least-squares sigma. D-bar moves more: it
-  // includes the image corners, where no board point was seen and the
-  // distortion polynomial extrapolates.
+// Robust losses on real corners (RMS 0.25 px): at c = 1 px only a few
+// corners are down-weighted (> 0.83 px for Welsch) and the focal length and
+// principal point stay within one least-squares sigma. D-bar moves more: it
+// includes the image corners, where no board point was seen and the
+// distortion polynomial extrapolates.
+void expectRobustLossesNearLeastSquares(const Target& t, const std::vector<LabeledView>& views,
+                                        const IntrinsicCalibrationResult& r) {
   for (auto type : {RobustLossType::kHuber, RobustLossType::kCauchy, RobustLossType::kWelsch}) {
     IntrinsicCalibrationOptions o;
     o.loss = {type, 1.0};
@@ -536,4 +550,31 @@ TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
     for (int i = 0; i < 4; ++i)
       EXPECT_NEAR(rr.camera.params()[i], r.camera.params()[i], r.stddev[i]) << kNames[i];
   }
+}
+
+}  // namespace
+
+// Real images: OpenCV's left01..left14 (640x480, 9x6 inner corners). Corners
+// come from cv::findChessboardCornersSB; our calibration must agree with
+// cv::calibrateCamera on the same points.
+TEST(IntrinsicCalibration, MatchesOpenCVOnRealImages) {
+  Target t;
+  t.cols = 9;
+  t.rows = 6;
+  t.square_mm = 25;
+  RealViews rv;
+  ASSERT_NO_FATAL_FAILURE(detectRealViews(t, &rv));
+  ASSERT_GE(rv.views.size(), 10u);
+  const OpenCVCalibration ocv_cal = calibrateWithOpenCV(rv);
+  const auto r = calibrateIntrinsics(t, rv.views, 640, 480);
+  ASSERT_TRUE(r.ok) << r.error;
+  expectAgreesWithOpenCV(r, ocv_cal, rv.views);
+
+  // The two calibrations as camera models: D-bar far below the residual RMS.
+  const CameraIntrinsics ocv = CameraIntrinsics::fromParams(ocv_cal.params, 640, 480);
+  const auto d = calibrationDistance(r.camera, ocv);
+  ASSERT_TRUE(d.ok) << d.error;
+  std::printf("D-bar(gonio, OpenCV) = %.5f px (mean %.5f)\n", d.max_px, d.mean_px);
+  EXPECT_LT(d.max_px, 0.01);
+  expectRobustLossesNearLeastSquares(t, rv.views, r);
 }
