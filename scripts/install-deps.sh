@@ -24,16 +24,18 @@ install_python() {
     python3 -m pip install --quiet --break-system-packages $PY_PACKAGES
 }
 
-# The SocketCAN (and later V4L2) tests run in a QEMU VM on Debian's kernel
-# (../shared/tools/run-in-vm.sh); its one-time setup installs qemu and caches
-# the kernel. Without it those tests skip, saying why.
+# The SocketCAN (and later V4L2) tests run in the project's QEMU VM on
+# Debian's kernel (tests/vm/run-in-vm.sh). Its setup installs qemu-system-x86
+# and caches the kernel and an initramfs in /var/tmp/gonio-vm (about 400 MB,
+# 75 MB downloaded, once; later runs only check). Without it those tests skip,
+# saying why.
 setup_vm() {
-  vm="$(dirname "$0")/../../shared/tools/run-in-vm.sh"
-  cache="${RUN_IN_VM_CACHE:-/var/tmp/run-in-vm-cache}"
-  [ -x "$vm" ] || return 0
-  [ -f "$cache/kver" ] && [ -f "$cache/initrd.gz" ] && command -v qemu-system-x86_64 >/dev/null && return 0
+  vm="$(dirname "$0")/../tests/vm/run-in-vm.sh"
+  "$vm" --check >/dev/null 2>&1 && return 0
   echo "install-deps: setting up the test VM (qemu, Debian kernel; once)"
-  "$vm" --setup >/dev/null || echo "install-deps: warning: VM setup failed; the VM tests will skip" >&2
+  as_root=""
+  [ "$(id -u)" -eq 0 ] || as_root="sudo"
+  $as_root "$vm" --setup >/dev/null || echo "install-deps: warning: VM setup failed; the VM tests will skip" >&2
 }
 
 if [ -z "$missing" ]; then

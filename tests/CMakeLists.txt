@@ -30,6 +30,11 @@ foreach(src ${GONIO_CLI_TESTS})
   add_dependencies(cli_${n} gonio)
 endforeach()
 
+# The project's own QEMU test VM (tests/vm/README.md) for the tests that need
+# kernel drivers (vcan, later V4L2). A plain variable: it shadows the old
+# cache entry (../shared/tools/...) that earlier build directories hold.
+set(GONIO_RUN_IN_VM "${PROJECT_SOURCE_DIR}/tests/vm/run-in-vm.sh")
+
 # Driver and daemon tests: each area owns its CMakeLists.txt.
 foreach(sub camera can modbus daemon adversarial)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)

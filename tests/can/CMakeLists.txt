@@ -1,5 +1,5 @@
 # CAN publisher tests. Host-side tests need no CAN in the kernel; the
-# SocketCAN test runs inside a QEMU VM with vcan0 (../shared/tools/run-in-vm.sh)
+# SocketCAN test runs inside a QEMU VM with vcan0 (tests/vm/run-in-vm.sh)
 # and is skipped (77) when that VM cannot run.
 
 # `ctest -R can` selects them through the prefix "can." (ctest -R is case-sensitive).
@@ -27,8 +27,6 @@ add_executable(can_socketcan_test socketcan_test.cpp)
 target_link_libraries(can_socketcan_test PRIVATE gonio::can GTest::gtest)
 add_test(NAME can_socketcan_host COMMAND can_socketcan_test)
 set_tests_properties(can_socketcan_host PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
-set(GONIO_RUN_IN_VM "${PROJECT_SOURCE_DIR}/../shared/tools/run-in-vm.sh" CACHE FILEPATH
-  "run-in-vm.sh for tests that need a kernel with CAN")
 add_test(NAME can_socketcan_vm
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_vm.sh ${GONIO_RUN_IN_VM} $<TARGET_FILE:can_socketcan_test>)
 set_tests_properties(can_socketcan_vm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)

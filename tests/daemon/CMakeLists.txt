@@ -12,7 +12,7 @@ endforeach()
 add_test(NAME daemon_goniod_socketcan_vm
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_goniod_socketcan_vm.py)
 set_tests_properties(daemon_goniod_socketcan_vm PROPERTIES
-  ENVIRONMENT "GONIO_SOURCE_DIR=${PROJECT_SOURCE_DIR};GONIO_BINARY_DIR=${PROJECT_BINARY_DIR};GONIO_RUN_IN_VM=${PROJECT_SOURCE_DIR}/../shared/tools/run-in-vm.sh"
+  ENVIRONMENT "GONIO_SOURCE_DIR=${PROJECT_SOURCE_DIR};GONIO_BINARY_DIR=${PROJECT_BINARY_DIR};GONIO_RUN_IN_VM=${GONIO_RUN_IN_VM}"
   TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 
 # Unit tests of goniod's parts (state store, session log, staleness, command

@@ -1,5 +1,5 @@
 """goniod on a real SocketCAN bus: inside a QEMU VM with Debian's kernel
-(vcan0 up; ../shared/tools/run-in-vm.sh), goniod publishes on vcan0 from a
+(vcan0 up; tests/vm/run-in-vm.sh), goniod publishes on vcan0 from a
 folder camera, `candump -L` records the bus, `cansend` sends the documented
 tare command frame. Back on the host, cantools decodes the recording with the
 shipped DBC: angles match the truth of the images, the command was applied
@@ -15,7 +15,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from goniod_harness import BIN, DBC, GONIO, GONIOD, SRC, fail, read_candump
 
 WRAPPER = os.path.join(SRC, "tests", "can", "run_in_vm.sh")
-TOOL = os.environ.get("GONIO_RUN_IN_VM", os.path.join(SRC, "..", "shared", "tools", "run-in-vm.sh"))
+TOOL = os.environ.get("GONIO_RUN_IN_VM", os.path.join(SRC, "tests", "vm", "run-in-vm.sh"))
 
 
 def main():

@@ -1,0 +1,237 @@
+#!/bin/bash
+# run-in-vm.sh -- run one command in a throwaway QEMU VM on Debian's stock
+# kernel, for the tests that need kernel drivers this host lacks (SocketCAN
+# vcan now; vivid, v4l2loopback, vimc later). See tests/vm/README.md.
+#
+#   tests/vm/run-in-vm.sh --setup       install qemu, fetch the kernel, build the
+#                                       initramfs (as root; idempotent, cached)
+#   tests/vm/run-in-vm.sh --check       exit 0 if the VM can run, else say why (1)
+#   tests/vm/run-in-vm.sh [--] CMD ...  run CMD in the VM
+#
+# CMD runs as root in the current directory with the caller's exported
+# environment, on the host's root filesystem (9p, read-only, under a RAM
+# overlay: writes work and are thrown away). Its stdout and stderr are
+# printed after the VM stops; the exit status is CMD's, 124 on timeout and
+# 125 when the VM could not run CMD (the reason and the console tail go to
+# stderr). Running never installs anything; only --setup does.
+#
+# Environment:
+#   VM_MODULES="vcan can-raw"  modules to load before CMD (busybox modprobe on
+#                       the VM kernel's full tree; others autoload on demand)
+#   VM_OPTS_<module>="k=v ..."  options for one module, '-' in its name as '_'
+#                       (e.g. VM_OPTS_vivid="n_devs=1")
+#   VM_VCAN="vcan0"     vcan interfaces to create and bring up ("" for none)
+#   VM_RW="dir ..."     host directories mounted read-write (results persist)
+#   VM_TIMEOUT=600 (s)  VM_MEM=2048 (MiB)  VM_CPUS=2
+#   VM_KEEP=1           keep the job directory (console.log = the guest's log)
+#   GONIO_VM_CACHE=dir  the cache (default /var/tmp/gonio-vm, about 450 MB)
+#   GONIO_VM_KPKG=pkg   kernel package (default: what linux-image-amd64 depends on)
+set -euo pipefail
+
+CACHE=${GONIO_VM_CACHE:-/var/tmp/gonio-vm}
+MODULES=${VM_MODULES-vcan can-raw}
+VCAN=${VM_VCAN-vcan0}
+TIMEOUT=${VM_TIMEOUT:-600}
+
+die() { echo "run-in-vm: $*" >&2; exit 125; }
+
+# ---------------------------------------------------------------- guest side
+# /init of the initramfs (busybox sh). It mounts the host's root read-only with
+# a tmpfs overlay on top, puts the cached kernel's module tree at /lib/modules,
+# loads the modules, brings up vcan, and chroots into the overlay to run CMD.
+# Everything it reports goes through the 9p job directory.
+guest_init() {
+  cat <<'EOF'
+#!/bin/sh
+export PATH=/bin
+mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
+for kv in $(cat /proc/cmdline); do case $kv in gvm_*=*) eval "${kv%%=*}=\${kv#*=}";; esac; done
+say() { echo "gonio-vm: $*" > /dev/ttyS0; }
+off() { sync; poweroff -f; sleep 5; }
+fail() { say "FAIL: $*"; echo "$*" > /job/fail; off; }
+# built into some kernels, modules in Debian's: a failed modprobe is not fatal
+for m in virtio_pci 9pnet_virtio 9p overlay; do modprobe $m 2>/dev/null; done
+O=trans=virtio,version=9p2000.L,msize=512000
+mount -t 9p -o $O job /job || { say "cannot mount the job directory"; off; }
+mount -t 9p -o ro,cache=loose,$O host /lower || fail "9p mount of the host root"
+mount -t tmpfs -o mode=755 rw /rw && mkdir /rw/u /rw/w
+mount -t overlay -o lowerdir=/lower,upperdir=/rw/u,workdir=/rw/w root /root || fail "overlay mount"
+mount --bind /lower$gvm_cache/modules /lib/modules || fail "module tree $gvm_cache/modules"
+while read -r m opts; do
+  [ -n "$m" ] && { modprobe $m $opts || fail "modprobe $m $opts"; }
+done < /job/modules
+ip link set lo up
+for v in $(cat /job/vcan); do
+  { ip link add dev $v type vcan && ip link set $v up; } || fail "creating $v"
+done
+R=/root
+mount -t proc proc $R/proc; mount -t sysfs sys $R/sys; mount -t devtmpfs dev $R/dev
+mkdir -p $R/dev/pts $R/dev/shm
+mount -t devpts -o ptmxmode=666 devpts $R/dev/pts; mount -t tmpfs shm $R/dev/shm
+i=0
+for d in $(cat /job/rw); do mount -t 9p -o $O rw$i $R$d || fail "read-write mount of $d"; i=$((i+1)); done
+cp /job/cmd.sh $R/.gonio-vm-cmd.sh || fail "copying the command"
+say "running the command"
+chroot $R /bin/bash /.gonio-vm-cmd.sh < /dev/null > /job/out 2> /job/err
+echo $? > /job/rc.new && mv /job/rc.new /job/rc
+off
+EOF
+}
+
+# ---------------------------------------------------------------- setup (root)
+install_qemu() {
+  command -v qemu-system-x86_64 > /dev/null && return 0
+  apt-get install -y --no-install-recommends qemu-system-x86 >&2 ||
+    { apt-get update >&2 && apt-get install -y --no-install-recommends qemu-system-x86 >&2; } ||
+    die "cannot install qemu-system-x86"
+}
+
+kernel_package() {
+  local p
+  p=${GONIO_VM_KPKG:-$(apt-cache depends linux-image-amd64 2> /dev/null |
+    awk '/Depends: linux-image-[0-9]/ {print $2; exit}')}
+  if [ -z "$p" ]; then
+    apt-get update >&2
+    p=$(apt-cache depends linux-image-amd64 | awk '/Depends: linux-image-[0-9]/ {print $2; exit}')
+  fi
+  [ -n "$p" ] || die "cannot find Debian's kernel package (linux-image-amd64)"
+  echo "$p"
+}
+
+# The kernel image and its module tree, and a static busybox for the
+# initramfs, unpacked from Debian packages (not installed: the host's boot
+# and module directories stay untouched).
+fetch_kernel() {
+  local pkg new=$CACHE/new kver
+  pkg=$(kernel_package)
+  echo "run-in-vm: fetching $pkg and busybox-static into $CACHE (once)" >&2
+  rm -rf "$new"; mkdir -p "$new/debs"; chmod 777 "$new/debs"   # apt downloads as _apt
+  (cd "$new/debs" && apt-get download "$pkg" busybox-static >&2) || die "apt-get download $pkg busybox-static failed"
+  dpkg-deb -x "$new"/debs/linux-image-*.deb "$new/k"
+  dpkg-deb -x "$new"/debs/busybox-static_*.deb "$new/bb"
+  kver=$(ls "$new/k/lib/modules")
+  mv "$new/k/lib/modules" "$new/modules"
+  mv "$new/k/boot/vmlinuz-$kver" "$new/vmlinuz"
+  mv "$new/bb/bin/busybox" "$new/busybox"
+  for d in "$new"/debs/*.deb; do dpkg-deb -f "$d" Package Version | paste -sd' '; done > "$new/versions"
+  rm -rf "$new/debs" "$new/k" "$new/bb"
+  # busybox's modprobe reads its own modules.dep format; kmod is not needed
+  mkdir -p "$new/dm/lib" && ln -s ../../modules "$new/dm/lib/modules"
+  "$new/busybox" depmod -b "$new/dm" "$kver" && rm -rf "$new/dm"
+  for f in vmlinuz modules busybox versions; do rm -rf "${CACHE:?}/$f"; mv "$new/$f" "$CACHE/"; done
+  echo "$kver" > "$CACHE/kver"
+  rmdir "$new"
+}
+
+# The initramfs: busybox, /init, and the modules needed to mount 9p and the
+# overlay (with their dependencies from modules.dep).
+build_initrd() {
+  local kver st m f bb=$CACHE/busybox
+  kver=$(cat "$CACHE/kver"); st=$CACHE/initrd.d
+  rm -rf "$st"; mkdir -p "$st"/{bin,dev,proc,sys,lower,rw,root,job,lib/modules/"$kver"}
+  cp "$bb" "$st/bin/busybox"; ln -s bin "$st/sbin"
+  for a in $("$bb" --list); do [ "$a" = busybox ] || ln -s busybox "$st/bin/$a"; done
+  for m in virtio_pci 9pnet_virtio 9p overlay; do
+    for f in $(grep -E "(^|/)$m\.ko[^:]*:" "$CACHE/modules/$kver/modules.dep" | tr -d :); do
+      mkdir -p "$st/lib/modules/$kver/$(dirname "$f")"
+      cp -n "$CACHE/modules/$kver/$f" "$st/lib/modules/$kver/$f"
+    done
+  done
+  "$bb" depmod -b "$st" "$kver"
+  guest_init > "$st/init"; chmod 755 "$st/init"
+  (cd "$st" && find . | "$bb" cpio -o -H newc -R 0:0 2> /dev/null | gzip -1) > "$CACHE/initrd.gz.new"
+  mv "$CACHE/initrd.gz.new" "$CACHE/initrd.gz"; rm -rf "$st"
+  guest_init | md5sum > "$CACHE/init.md5"
+}
+
+initrd_current() {
+  [ -f "$CACHE/initrd.gz" ] && [ "$(cat "$CACHE/init.md5" 2> /dev/null)" = "$(guest_init | md5sum)" ]
+}
+
+setup() {
+  [ "$(id -u)" = 0 ] || die "--setup needs root (it installs qemu-system-x86)"
+  mkdir -p "$CACHE"
+  exec 9> "$CACHE/lock"; flock 9
+  install_qemu
+  [ -f "$CACHE/kver" ] || fetch_kernel
+  initrd_current || build_initrd
+  exec 9>&-
+  cat "$CACHE/versions"
+}
+
+# Why the VM cannot run here (empty: it can).
+not_ready() {
+  command -v qemu-system-x86_64 > /dev/null || { echo "qemu-system-x86_64 is not installed"; return; }
+  [ -f "$CACHE/kver" ] || { echo "no VM kernel in $CACHE"; return; }
+  initrd_current || echo "the initramfs in $CACHE is missing or older than this script"
+}
+
+# ---------------------------------------------------------------- one run
+write_job() {   # $1 = job dir, then CMD
+  local job=$1 m v i=0; shift
+  {
+    echo '#!/bin/bash'
+    export -p | grep -vE '^declare -[a-zA-Z]*r|^declare -x (SHLVL|PWD|OLDPWD|_)=' || true
+    printf 'cd -- %q || exit 125\nexec' "$PWD"; printf ' %q' "$@"; echo
+  } > "$job/cmd.sh"
+  : > "$job/modules"
+  for m in $MODULES; do
+    v=VM_OPTS_${m//-/_}
+    echo "$m ${!v:-}" >> "$job/modules"
+  done
+  echo "$VCAN" > "$job/vcan"
+  : > "$job/rw"
+  for d in ${VM_RW:-}; do
+    d=$(realpath "$d"); [ -d "$d" ] || die "VM_RW: $d is not a directory"
+    echo "$d" >> "$job/rw"
+    RW_ARGS+=(-virtfs "local,path=$d,mount_tag=rw$i,security_model=none,multidevs=remap")
+    i=$((i + 1))
+  done
+}
+
+# Software emulation (TCG): a stock kernel does not run on this machine's
+# nested /dev/kvm, so KVM is not tried.
+boot() {   # $1 = job dir
+  timeout -k 5 "$TIMEOUT" qemu-system-x86_64 -accel tcg,thread=multi -cpu max \
+    -smp "${VM_CPUS:-2}" -m "${VM_MEM:-2048}" \
+    -nodefaults -no-user-config -display none -no-reboot \
+    -kernel "$CACHE/vmlinuz" -initrd "$CACHE/initrd.gz" \
+    -append "console=ttyS0 quiet loglevel=4 panic=-1 gvm_cache=$CACHE" \
+    -serial "file:$1/console.log" \
+    -virtfs local,path=/,mount_tag=host,security_model=none,readonly=on,multidevs=remap \
+    -virtfs "local,path=$1,mount_tag=job,security_model=none,multidevs=remap" \
+    "${RW_ARGS[@]}" < /dev/null > "$1/qemu.log" 2>&1
+}
+
+run() {
+  local rc=0 why
+  why=$(not_ready)
+  [ -z "$why" ] || die "$why (run tests/vm/run-in-vm.sh --setup once, as root)"
+  case "$CACHE$PWD${TMPDIR:-/tmp}" in *[[:space:]]*) die "paths with spaces are not supported";; esac
+  JOB=$(mktemp -d "${TMPDIR:-/tmp}/gonio-vm.XXXXXX")
+  [ "${VM_KEEP:-0}" = 1 ] && echo "run-in-vm: job directory $JOB" >&2 || trap 'rm -rf "$JOB"' EXIT
+  local job=$JOB
+  RW_ARGS=()
+  write_job "$job" "$@"
+  boot "$job" || rc=$?
+  [ -f "$job/out" ] && cat "$job/out"
+  [ -f "$job/err" ] && cat "$job/err" >&2
+  [ -f "$job/rc" ] && return "$(cat "$job/rc")"
+  if [ -f "$job/fail" ]; then
+    echo "run-in-vm: the VM could not run the command: $(cat "$job/fail")" >&2
+  elif [ "$rc" = 124 ]; then
+    echo "run-in-vm: timed out after ${TIMEOUT}s" >&2; return 124
+  else
+    echo "run-in-vm: the VM stopped without an exit code (qemu exit $rc)" >&2; cat "$job/qemu.log" >&2
+  fi
+  tail -n 20 "$job/console.log" >&2 || true
+  return 125
+}
+
+case ${1:-} in
+  --setup) setup ;;
+  --check) why=$(not_ready); [ -z "$why" ] || { echo "$why"; exit 1; } ;;
+  --) shift; [ $# -gt 0 ] || die "no command given"; run "$@" ;;
+  "" | -*) die "usage: $0 --setup | --check | [--] COMMAND [ARGS...]" ;;
+  *) run "$@" ;;
+esac
