@@ -31,8 +31,8 @@ foreach(src ${GONIO_CLI_TESTS})
 endforeach()
 
 # The project's own QEMU test VM (tests/vm/README.md) for the tests that need
-# kernel drivers (vcan, later V4L2). A plain variable: it shadows the old
-# cache entry (../shared/tools/...) that earlier build directories hold.
+# kernel drivers (vcan, later V4L2). A plain variable: it shadows the cache
+# entry that older build directories hold (a runner outside the repository).
 set(GONIO_RUN_IN_VM "${PROJECT_SOURCE_DIR}/tests/vm/run-in-vm.sh")
 
 # Driver and daemon tests: each area owns its CMakeLists.txt.
