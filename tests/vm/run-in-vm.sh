@@ -118,9 +118,28 @@ fetch_kernel() {
   # busybox's modprobe reads its own modules.dep format; kmod is not needed
   mkdir -p "$new/dm/lib" && ln -s ../../modules "$new/dm/lib/modules"
   "$new/busybox" depmod -b "$new/dm" "$kver" && rm -rf "$new/dm"
+  rm -f "$CACHE/kernel"
   for f in vmlinuz modules busybox versions; do rm -rf "${CACHE:?}/$f"; mv "$new/$f" "$CACHE/"; done
   echo "$kver" > "$CACHE/kver"
   rmdir "$new"
+}
+
+# QEMU boots an uncompressed ELF vmlinux directly (PVH entry), which skips
+# the guest decompressing the bzImage: about 3 s under emulation. The
+# vmlinux is the xz stream inside the bzImage (as the kernel's
+# scripts/extract-vmlinux finds it); without one, the bzImage is used.
+pick_kernel() {
+  local off
+  rm -f "$CACHE/kernel" "$CACHE/vmlinux"
+  off=$(LC_ALL=C grep -obUaP '\xfd7zXZ\x00' "$CACHE/vmlinuz" | head -n 1 | cut -d: -f1 || true)
+  if [ -n "$off" ] && command -v xz > /dev/null; then
+    tail -c +$((off + 1)) "$CACHE/vmlinuz" | xz -dc --single-stream > "$CACHE/vmlinux.new" 2> /dev/null || true
+  fi
+  if [ "$(head -c 4 "$CACHE/vmlinux.new" 2> /dev/null)" = $'\x7fELF' ]; then
+    mv "$CACHE/vmlinux.new" "$CACHE/vmlinux"; ln -s vmlinux "$CACHE/kernel"
+  else
+    rm -f "$CACHE/vmlinux.new"; ln -s vmlinuz "$CACHE/kernel"
+  fi
 }
 
 # The initramfs: busybox, /init, and the modules needed to mount 9p and the
@@ -154,6 +173,7 @@ setup() {
   exec 9> "$CACHE/lock"; flock 9
   install_qemu
   [ -f "$CACHE/kver" ] || fetch_kernel
+  [ -e "$CACHE/kernel" ] || pick_kernel
   initrd_current || build_initrd
   exec 9>&-
   cat "$CACHE/versions"
@@ -162,7 +182,7 @@ setup() {
 # Why the VM cannot run here (empty: it can).
 not_ready() {
   command -v qemu-system-x86_64 > /dev/null || { echo "qemu-system-x86_64 is not installed"; return; }
-  [ -f "$CACHE/kver" ] || { echo "no VM kernel in $CACHE"; return; }
+  [ -f "$CACHE/kver" ] && [ -e "$CACHE/kernel" ] || { echo "no VM kernel in $CACHE"; return; }
   initrd_current || echo "the initramfs in $CACHE is missing or older than this script"
 }
 
@@ -195,7 +215,7 @@ boot() {   # $1 = job dir
   timeout -k 5 "$TIMEOUT" qemu-system-x86_64 -accel tcg,thread=multi -cpu max \
     -smp "${VM_CPUS:-2}" -m "${VM_MEM:-2048}" \
     -nodefaults -no-user-config -display none -no-reboot \
-    -kernel "$CACHE/vmlinuz" -initrd "$CACHE/initrd.gz" \
+    -kernel "$CACHE/kernel" -initrd "$CACHE/initrd.gz" \
     -append "console=ttyS0 quiet loglevel=4 panic=-1 gvm_cache=$CACHE" \
     -serial "file:$1/console.log" \
     -virtfs local,path=/,mount_tag=host,security_model=none,readonly=on,multidevs=remap \
