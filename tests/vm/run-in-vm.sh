@@ -168,7 +168,8 @@ initrd_current() {
 }
 
 setup() {
-  [ "$(id -u)" = 0 ] || die "--setup needs root (it installs qemu-system-x86)"
+  [ -n "$(not_ready)" ] || { cat "$CACHE/versions"; return 0; }
+  [ "$(id -u)" = 0 ] || die "--setup needs root: $(not_ready)"
   mkdir -p "$CACHE"
   exec 9> "$CACHE/lock"; flock 9
   install_qemu
