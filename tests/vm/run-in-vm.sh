@@ -22,6 +22,9 @@
 #                       (e.g. VM_OPTS_vivid="n_devs=1")
 #   VM_VCAN="vcan0"     vcan interfaces to create and bring up ("" for none)
 #   VM_RW="dir ..."     host directories mounted read-write (results persist)
+#   VM_INIT=chroot|systemd  chroot (default): CMD runs in a chroot, no init;
+#                       systemd: the host's systemd boots as PID 1 to
+#                       basic.target, then a unit runs CMD and powers off
 #   VM_TIMEOUT=600 (s)  VM_MEM=2048 (MiB)  VM_CPUS=2
 #   VM_KEEP=1           keep the job directory (console.log = the guest's log)
 #   GONIO_VM_CACHE=dir  the cache (default /var/tmp/gonio-vm, about 450 MB)
@@ -65,11 +68,28 @@ for v in $(cat /job/vcan); do
   { ip link add dev $v type vcan && ip link set $v up; } || fail "creating $v"
 done
 R=/root
+i=0
+for d in $(cat /job/rw); do mount -t 9p -o $O rw$i $R$d || fail "read-write mount of $d"; i=$((i+1)); done
+if [ "$gvm_init" = systemd ]; then
+  J=/.gonio-vm-job
+  mkdir -p $R$J && mount --bind /job $R$J || fail "job directory in the new root"
+  mount -t tmpfs -o mode=755,nosuid,nodev run $R/run || fail "tmpfs /run"
+  cp -a /job/units/. $R/etc/systemd/system/ || fail "installing the units"
+  # the kernel's module autoloading runs modprobe in the new root, which may
+  # have no kmod: busybox's, on the cached kernel's tree
+  k=$(uname -r)
+  mkdir -p $R/lib/modules/$k $R/run/gvm && mount --bind /lib/modules/$k $R/lib/modules/$k &&
+    ln -s $gvm_cache/busybox $R/run/gvm/modprobe && echo /run/gvm/modprobe > /proc/sys/kernel/modprobe ||
+    fail "modprobe for the new root"
+  # with a container marker systemd would ignore the kernel command line
+  rm -f $R/.dockerenv $R/.containerenv
+  say "starting systemd"
+  mount --move /dev $R/dev && mount --move /proc $R/proc && mount --move /sys $R/sys || fail "moving /dev /proc /sys"
+  exec switch_root $R /lib/systemd/systemd
+fi
 mount -t proc proc $R/proc; mount -t sysfs sys $R/sys; mount -t devtmpfs dev $R/dev
 mkdir -p $R/dev/pts $R/dev/shm
 mount -t devpts -o ptmxmode=666 devpts $R/dev/pts; mount -t tmpfs shm $R/dev/shm
-i=0
-for d in $(cat /job/rw); do mount -t 9p -o $O rw$i $R$d || fail "read-write mount of $d"; i=$((i+1)); done
 cp /job/cmd.sh $R/.gonio-vm-cmd.sh || fail "copying the command"
 say "running the command"
 chroot $R /bin/bash /.gonio-vm-cmd.sh < /dev/null > /job/out 2> /job/err
@@ -210,6 +230,45 @@ write_job() {   # $1 = job dir, then CMD
   done
 }
 
+# VM_INIT=systemd: units that make the guest's systemd run CMD once
+# basic.target is up, then power off. Gettys, first-boot and timers only cost
+# time headless; emergency/rescue mode would wait on the console for a login,
+# so they report the failure and power off instead.
+write_units() {   # $1 = job dir
+  local u=$1/units J=/.gonio-vm-job m
+  mkdir -p "$u/systemd-tmpfiles-setup.service.d"
+  ln -s gvm.target "$u/default.target"
+  printf '[Unit]\nDescription=gonio test VM: basic system + the command\nWants=basic.target gvm-cmd.service\nAfter=basic.target\n' > "$u/gvm.target"
+  cat > "$u/gvm-cmd.service" <<EOF
+[Unit]
+Description=gonio test VM: the command
+After=basic.target
+
+[Service]
+Type=exec
+ExecStart=/bin/sh -c 'bash $J/cmd.sh < /dev/null > $J/out 2> $J/err; echo \$? > $J/rc.new; mv $J/rc.new $J/rc; systemctl poweroff -ff'
+TimeoutStartSec=infinity
+EOF
+  for m in emergency rescue; do
+    cat > "$u/$m.service" <<EOF
+[Unit]
+Description=gonio test VM: boot failed ($m mode)
+DefaultDependencies=no
+
+[Service]
+Type=oneshot
+ExecStart=/bin/sh -c 'echo "systemd fell into $m mode" > $J/fail; journalctl -b --no-pager | tail -n 30 > /dev/ttyS0; systemctl poweroff -ff'
+EOF
+  done
+  # --remove would empty /tmp at boot, through the VM_RW mounts into the host
+  printf '[Service]\nExecStart=\nExecStart=systemd-tmpfiles --create --boot --exclude-prefix=/dev\n' \
+    > "$u/systemd-tmpfiles-setup.service.d/gvm.conf"
+  for m in getty.target serial-getty@.service getty@.service timers.target \
+      systemd-firstboot.service systemd-timesyncd.service systemd-pstore.service; do
+    ln -s /dev/null "$u/$m"
+  done
+}
+
 # Software emulation (TCG): a stock kernel does not run on this machine's
 # nested /dev/kvm, so KVM is not tried.
 boot() {   # $1 = job dir
@@ -217,7 +276,7 @@ boot() {   # $1 = job dir
     -smp "${VM_CPUS:-2}" -m "${VM_MEM:-2048}" \
     -nodefaults -no-user-config -display none -no-reboot \
     -kernel "$CACHE/kernel" -initrd "$CACHE/initrd.gz" \
-    -append "console=ttyS0 quiet loglevel=4 panic=-1 gvm_cache=$CACHE" \
+    -append "console=ttyS0 quiet loglevel=4 panic=-1 gvm_cache=$CACHE $APPEND" \
     -serial "file:$1/console.log" \
     -virtfs local,path=/,mount_tag=host,security_model=none,readonly=on,multidevs=remap \
     -virtfs "local,path=$1,mount_tag=job,security_model=none,multidevs=remap" \
@@ -232,8 +291,16 @@ run() {
   JOB=$(mktemp -d "${TMPDIR:-/tmp}/gonio-vm.XXXXXX")
   [ "${VM_KEEP:-0}" = 1 ] && echo "run-in-vm: job directory $JOB" >&2 || trap 'rm -rf "$JOB"' EXIT
   local job=$JOB
-  RW_ARGS=()
+  RW_ARGS=() APPEND=
   write_job "$job" "$@"
+  case ${VM_INIT:-chroot} in
+    chroot) ;;
+    systemd)
+      [ -x /lib/systemd/systemd ] || die "VM_INIT=systemd needs systemd on the host"
+      write_units "$job"
+      APPEND="gvm_init=systemd systemd.show_status=error systemd.condition-first-boot=0" ;;
+    *) die "VM_INIT must be chroot or systemd" ;;
+  esac
   boot "$job" || rc=$?
   [ -f "$job/out" ] && cat "$job/out"
   [ -f "$job/err" ] && cat "$job/err" >&2
