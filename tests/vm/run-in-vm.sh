@@ -41,7 +41,8 @@ die() { echo "run-in-vm: $*" >&2; exit 125; }
 # ---------------------------------------------------------------- guest side
 # /init of the initramfs (busybox sh). It mounts the host's root read-only with
 # a tmpfs overlay on top, puts the cached kernel's module tree at /lib/modules,
-# loads the modules, brings up vcan, and chroots into the overlay to run CMD.
+# loads the modules, brings up vcan, and chroots into the overlay to run CMD
+# (or, with VM_INIT=systemd, switch_roots into it and starts systemd).
 # Everything it reports goes through the 9p job directory.
 guest_init() {
   cat <<'EOF'
