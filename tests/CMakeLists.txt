@@ -34,6 +34,8 @@ endforeach()
 # kernel drivers (vcan, later V4L2). A plain variable: it shadows the cache
 # entry that older build directories hold (a runner outside the repository).
 set(GONIO_RUN_IN_VM "${PROJECT_SOURCE_DIR}/tests/vm/run-in-vm.sh")
+add_test(NAME vm_runner COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/runner_test.sh ${GONIO_RUN_IN_VM})
+set_tests_properties(vm_runner PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 
 # Driver and daemon tests: each area owns its CMakeLists.txt.
 foreach(sub camera can modbus daemon adversarial)
