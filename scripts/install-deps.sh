@@ -26,7 +26,7 @@ install_python() {
 
 # The SocketCAN (and later V4L2) tests run in the project's QEMU VM on
 # Debian's kernel (tests/vm/run-in-vm.sh). Its setup installs qemu-system-x86
-# and caches the kernel and an initramfs in /var/tmp/gonio-vm (about 400 MB,
+# and caches the kernel and an initramfs in /var/tmp/gonio-vm (about 440 MB,
 # 75 MB downloaded, once; later runs only check). Without it those tests skip,
 # saying why.
 setup_vm() {
