@@ -21,3 +21,27 @@ target_link_libraries(gonio_camera
   PUBLIC gonio::base gonio::vision opencv_core
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
 target_compile_features(gonio_camera PUBLIC cxx_std_20)
+
+# aravis/: GigE Vision / USB3 Vision cameras through Aravis 0.8 (pkg-config
+# aravis-0.8; Debian: libaravis-dev). AUTO builds it when found.
+set(WITH_ARAVIS AUTO CACHE STRING "Build the Aravis camera backend (ON, OFF, AUTO)")
+set_property(CACHE WITH_ARAVIS PROPERTY STRINGS ON OFF AUTO)
+set(GONIO_HAVE_ARAVIS OFF CACHE INTERNAL "the Aravis backend is built")
+if(NOT WITH_ARAVIS STREQUAL "OFF")
+  find_package(PkgConfig)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(ARAVIS IMPORTED_TARGET GLOBAL aravis-0.8)
+  endif()
+  if(ARAVIS_FOUND)
+    set(GONIO_HAVE_ARAVIS ON)
+  elseif(WITH_ARAVIS STREQUAL "ON")
+    message(FATAL_ERROR "WITH_ARAVIS=ON but pkg-config finds no aravis-0.8 (apt install libaravis-dev)")
+  endif()
+endif()
+set(GONIO_HAVE_ARAVIS ${GONIO_HAVE_ARAVIS} CACHE INTERNAL "the Aravis backend is built")
+message(STATUS "gonio: Aravis camera backend: ${GONIO_HAVE_ARAVIS}")
+if(GONIO_HAVE_ARAVIS)
+  target_sources(gonio_camera PRIVATE aravis/aravis_camera.cpp)
+  target_compile_definitions(gonio_camera PRIVATE GONIO_WITH_ARAVIS)
+  target_link_libraries(gonio_camera PRIVATE PkgConfig::ARAVIS)
+endif()

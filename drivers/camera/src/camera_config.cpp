@@ -82,6 +82,29 @@ std::string SyntheticConfig::validate() const {
   return join(w);
 }
 
+bool aravisBuilt();  // factory.cpp: whether this build has the Aravis backend
+
+std::string AravisConfig::validate() const {
+  static const char* kFormats[] = {"Mono8",    "Mono10",   "Mono12",   "Mono16",
+                                   "BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8"};
+  std::vector<std::string> w;
+  if (std::find(std::begin(kFormats), std::end(kFormats), pixel_format) == std::end(kFormats))
+    w.push_back("aravis: pixel_format '" + pixel_format +
+                "' is not one of Mono8, Mono10, Mono12, Mono16, BayerRG8, BayerGR8, BayerGB8, "
+                "BayerBG8");
+  if (offset_x < 0 || offset_y < 0 || width < 0 || height < 0)
+    w.push_back("aravis: offset_x, offset_y, width, height must be 0 or more");
+  if (!std::isfinite(exposure_us) || !std::isfinite(gain) || !std::isfinite(frame_rate))
+    w.push_back("aravis: exposure_us, gain and frame_rate must be finite numbers");
+  if (buffers < 1 || buffers > kMaxBufferFrames)
+    w.push_back("aravis: buffers must be 1 to " + str(kMaxBufferFrames) + " (got " + str(buffers) +
+                ")");
+  if (lost_after_ms < 1 || reopen_every_ms < 1)
+    w.push_back("aravis: lost_after_ms and reopen_every_ms must be 1 ms or more");
+  if (!aravisBuilt()) w.push_back("aravis: this build has no Aravis backend (WITH_ARAVIS off)");
+  return join(w);
+}
+
 std::string CameraConfig::validate() const {
   std::vector<std::string> w;
   if (backend == "folder" || backend == "video") {
@@ -90,8 +113,10 @@ std::string CameraConfig::validate() const {
                   " camera needs a path");
   } else if (backend == "synthetic") {
     w.push_back(synthetic.validate());
+  } else if (backend == "aravis") {
+    w.push_back(aravis.validate());
   } else {
-    w.push_back("camera backend '" + backend + "' is not one of folder, video, synthetic");
+    w.push_back("camera backend '" + backend + "' is not one of folder, video, synthetic, aravis");
   }
   if (!as_fast_as_possible && (!(fps > 0) || !std::isfinite(fps) || fps > 100000))
     w.push_back("fps must be above 0 and at most 100000 (got " + str(fps) +

@@ -62,13 +62,34 @@ struct SyntheticConfig {
   std::string validate() const;
 };
 
+// An Aravis (GigE Vision / USB3 Vision) camera; built only WITH_ARAVIS.
+// Zero / negative values leave the camera's own setting.
+struct AravisConfig {
+  // Device id ("Vendor-Model-Serial"), serial, or IP address / host name. An
+  // address is opened directly (no discovery broadcast); an id or serial makes
+  // Aravis broadcast a discovery on every interface. Empty: the first camera.
+  std::string device;
+  // Mono8 | Mono10 | Mono12 | Mono16 (reduced to 8 bit) | BayerRG8 | BayerGR8 |
+  // BayerGB8 | BayerBG8 (converted to grey).
+  std::string pixel_format = "Mono8";
+  int offset_x = 0, offset_y = 0, width = 0, height = 0;  // region; 0 width/height: leave
+  double exposure_us = 0;                                 // > 0: set
+  double gain = -1;                                       // >= 0: set
+  double frame_rate = 0;                                  // > 0: set (free running)
+  int buffers = 8;                                        // stream buffer pool depth
+  int lost_after_ms = 3000;    // no frame this long while streaming: the camera is lost
+  int reopen_every_ms = 1000;  // while lost, next() tries to reopen at most this often
+
+  std::string validate() const;
+};
+
 // Bounds on what a config may ask for (memory for cached/ring images).
 inline constexpr std::uint64_t kMaxSyntheticImageBytes = 1ull << 30;  // 1 GiB
 inline constexpr int kMaxBufferFrames = 64;
 
 struct CameraConfig {
   std::string id = "cam0";            // copied into every Frame::camera_id
-  std::string backend = "synthetic";  // "folder" | "video" | "synthetic"
+  std::string backend = "synthetic";  // "folder" | "video" | "synthetic" | "aravis"
   // folder: a folder of PNG/JPEG images (.png, .jpg, .jpeg, any case), played
   // in byte-wise name order; video: a video file cv::VideoCapture can read.
   std::string path;
@@ -83,6 +104,7 @@ struct CameraConfig {
   // counted in CameraStats::files_skipped (true).
   bool skip_unreadable_files = false;
   SyntheticConfig synthetic;
+  AravisConfig aravis;
   FaultInjection faults;
 
   // Empty when valid, otherwise every problem found, in words ("; " separated).

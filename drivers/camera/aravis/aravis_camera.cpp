@@ -1,0 +1,276 @@
+#include "aravis_camera.h"
+
+#include <arv.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "gonio/base/clock.h"
+
+namespace gonio::camera {
+
+namespace {
+
+constexpr std::int64_t kMsNs = 1000000;
+
+// Takes a GError's message (and frees it); empty when there was none.
+std::string message(GError** e) {
+  if (*e == nullptr) return {};
+  std::string m = (*e)->message ? (*e)->message : "unknown error";
+  g_clear_error(e);
+  return m;
+}
+
+// The OpenCV Bayer-to-grey code of an Aravis 8-bit Bayer format, -1 otherwise.
+// (GenICam names the first two pixels of the first row; OpenCV the second row's.)
+int bayerCode(ArvPixelFormat f) {
+  switch (f) {
+    case ARV_PIXEL_FORMAT_BAYER_RG_8:
+      return cv::COLOR_BayerBG2GRAY;
+    case ARV_PIXEL_FORMAT_BAYER_GR_8:
+      return cv::COLOR_BayerGB2GRAY;
+    case ARV_PIXEL_FORMAT_BAYER_GB_8:
+      return cv::COLOR_BayerGR2GRAY;
+    case ARV_PIXEL_FORMAT_BAYER_BG_8:
+      return cv::COLOR_BayerRG2GRAY;
+    default:
+      return -1;
+  }
+}
+
+// Bits below the 8 kept when a deeper mono format is reduced to 8 bit.
+int monoShift(ArvPixelFormat f) {
+  switch (f) {
+    case ARV_PIXEL_FORMAT_MONO_10:
+      return 2;
+    case ARV_PIXEL_FORMAT_MONO_12:
+      return 4;
+    case ARV_PIXEL_FORMAT_MONO_16:
+      return 8;
+    default:
+      return -1;
+  }
+}
+
+// The image of a buffer as 8-bit grey (a copy: the buffer goes back to the pool).
+bool toGrey(ArvBuffer* b, cv::Mat* out, std::string* why) {
+  size_t size = 0;
+  const void* data = arv_buffer_get_image_data(b, &size);
+  const int w = arv_buffer_get_image_width(b), h = arv_buffer_get_image_height(b);
+  const ArvPixelFormat f = arv_buffer_get_image_pixel_format(b);
+  const int bytes = f == ARV_PIXEL_FORMAT_MONO_8 || bayerCode(f) >= 0 ? 1 : 2;
+  if (data == nullptr || w <= 0 || h <= 0 || size < static_cast<size_t>(w) * h * bytes) {
+    *why = "buffer of " + std::to_string(size) + " bytes holds no " + std::to_string(w) + "x" +
+           std::to_string(h) + " image";
+    return false;
+  }
+  const cv::Mat raw(h, w, bytes == 1 ? CV_8UC1 : CV_16UC1, const_cast<void*>(data));
+  if (f == ARV_PIXEL_FORMAT_MONO_8) {
+    raw.copyTo(*out);
+  } else if (bayerCode(f) >= 0) {
+    cv::cvtColor(raw, *out, bayerCode(f));
+  } else if (monoShift(f) >= 0) {
+    raw.convertTo(*out, CV_8U, 1.0 / (1 << monoShift(f)));
+  } else {
+    *why = std::string("unsupported pixel format ") + arv_pixel_format_to_gst_caps_string(f);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string AravisCamera::name() const {
+  return "aravis camera " +
+         (config_.aravis.device.empty() ? "(first found)" : config_.aravis.device);
+}
+
+void AravisCamera::setError(const std::string& e) {
+  std::lock_guard lock(error_mu_);
+  error_ = e;
+}
+
+std::string AravisCamera::error() const {
+  std::lock_guard lock(error_mu_);
+  return error_;
+}
+
+CameraStats AravisCamera::stats() const {
+  CameraStats s;
+  s.frames_delivered = delivered_.load();
+  s.frames_dropped = dropped_.load();
+  return s;
+}
+
+void AravisCamera::onControlLost(void*, void* self) {
+  static_cast<AravisCamera*>(self)->control_lost_ = true;
+}
+
+bool AravisCamera::open(std::string* why) {
+  GError* e = nullptr;
+  const char* id = config_.aravis.device.empty() ? nullptr : config_.aravis.device.c_str();
+  camera_ = arv_camera_new(id, &e);
+  if (camera_ == nullptr) {
+    *why = "cannot open: " + (e ? message(&e) : std::string("no such camera"));
+    return false;
+  }
+  control_lost_ = false;
+  g_signal_connect(arv_camera_get_device(camera_), "control-lost", G_CALLBACK(onControlLost), this);
+  return configure(why) && startStream(why);
+}
+
+bool AravisCamera::configure(std::string* why) {
+  const AravisConfig& a = config_.aravis;
+  GError* e = nullptr;
+  std::string step = "pixel_format " + a.pixel_format;
+  arv_camera_set_pixel_format_from_string(camera_, a.pixel_format.c_str(), &e);
+  if (!e && a.width > 0 && a.height > 0) {
+    step = "region";
+    arv_camera_set_region(camera_, a.offset_x, a.offset_y, a.width, a.height, &e);
+  }
+  if (!e && a.exposure_us > 0) {
+    step = "exposure_us";
+    arv_camera_set_exposure_time(camera_, a.exposure_us, &e);
+  }
+  if (!e && a.gain >= 0) {
+    step = "gain";
+    arv_camera_set_gain(camera_, a.gain, &e);
+  }
+  if (!e && a.frame_rate > 0) {
+    step = "frame_rate";
+    arv_camera_set_frame_rate(camera_, a.frame_rate, &e);
+  }
+  if (!e) {
+    step = "acquisition mode";
+    arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &e);
+  }
+  if (!e) {
+    step = "region";
+    int x = 0, y = 0;
+    arv_camera_get_region(camera_, &x, &y, &width_, &height_, &e);
+  }
+  if (e) *why = "cannot set " + step + ": " + message(&e);
+  return *why == "";
+}
+
+bool AravisCamera::startStream(std::string* why) {
+  GError* e = nullptr;
+  stream_ = arv_camera_create_stream(camera_, nullptr, nullptr, &e);
+  if (stream_ == nullptr) {
+    *why = "cannot create the stream: " + message(&e);
+    return false;
+  }
+  const guint payload = arv_camera_get_payload(camera_, &e);
+  for (int i = 0; !e && i < config_.aravis.buffers; ++i)
+    arv_stream_push_buffer(stream_, arv_buffer_new_allocate(payload));
+  if (!e) arv_camera_start_acquisition(camera_, &e);
+  if (e) *why = "cannot start streaming: " + message(&e);
+  last_frame_mono_ns_ = base::monotonicNs();
+  return *why == "";
+}
+
+void AravisCamera::close() {
+  if (stream_) g_object_unref(stream_);
+  if (camera_) {
+    g_signal_handlers_disconnect_by_data(arv_camera_get_device(camera_), this);
+    g_object_unref(camera_);
+  }
+  stream_ = nullptr;
+  camera_ = nullptr;
+}
+
+bool AravisCamera::start() {
+  if (started_) return true;
+  std::string why;
+  if (!open(&why)) {
+    close();
+    setError(name() + ": " + why);
+    return false;
+  }
+  started_ = true;
+  setError("");
+  return true;
+}
+
+void AravisCamera::stop() {
+  if (!started_) return;
+  if (camera_ && !control_lost_) arv_camera_stop_acquisition(camera_, nullptr);
+  close();
+  started_ = false;
+}
+
+FrameStatus AravisCamera::lost(const std::string& why) {
+  close();
+  setError(name() + ": " + why + "; reopening every " +
+           std::to_string(config_.aravis.reopen_every_ms) + " ms");
+  next_reopen_mono_ns_ = base::monotonicNs() + config_.aravis.reopen_every_ms * kMsNs;
+  return FrameStatus::kError;
+}
+
+FrameStatus AravisCamera::reopen() {
+  if (base::monotonicNs() < next_reopen_mono_ns_) return FrameStatus::kError;
+  std::string why;
+  if (!open(&why)) return lost(why);
+  have_frame_id_ = false;  // a camera that restarted counts its frame ids anew
+  setError("");
+  return FrameStatus::kTimeout;
+}
+
+// Frame ids are 16 bit on GigE Vision 1 (0 invalid, 65535 wraps to 1), 64 bit
+// on GigE Vision 2 / USB3 Vision; a frame id below the last is a wrap.
+void AravisCamera::countFrameId(std::uint64_t id) {
+  std::uint64_t gap = 0;
+  if (have_frame_id_) {
+    if (id > last_frame_id_)
+      gap = id - last_frame_id_ - 1;
+    else if (last_frame_id_ <= 0xFFFF)
+      gap = (0xFFFF - last_frame_id_) + (id >= 1 ? id - 1 : 0);
+  }
+  have_frame_id_ = true;
+  last_frame_id_ = id;
+  dropped_ += gap;
+  sequence_ += gap + 1;
+}
+
+bool AravisCamera::take(ArvBuffer* b, Frame* frame) {
+  const ArvBufferStatus status = arv_buffer_get_status(b);
+  countFrameId(arv_buffer_get_frame_id(b));
+  std::string why;
+  if (status != ARV_BUFFER_STATUS_SUCCESS || !toGrey(b, &frame->image, &why)) {
+    ++dropped_;
+    return false;
+  }
+  // The system timestamp is the host's CLOCK_REALTIME at arrival (Aravis 0.8).
+  const std::int64_t sys = static_cast<std::int64_t>(arv_buffer_get_system_timestamp(b));
+  const std::int64_t wall = base::realtimeNs(), mono = base::monotonicNs();
+  frame->t_capture_wall_ns = sys > 0 ? sys : wall;
+  frame->t_capture_mono_ns = mono - (wall - frame->t_capture_wall_ns);
+  frame->sequence = sequence_;
+  frame->camera_id = config_.id;
+  last_frame_mono_ns_ = mono;
+  return true;
+}
+
+FrameStatus AravisCamera::next(Frame* frame, std::chrono::milliseconds timeout) {
+  if (!started_) {
+    setError(name() + ": not started");
+    return FrameStatus::kError;
+  }
+  if (stream_ == nullptr) return reopen();
+  if (control_lost_) return lost("control of the camera was lost (heartbeat)");
+  const std::int64_t deadline = base::monotonicNs() + timeout.count() * kMsNs;
+  for (std::int64_t now = base::monotonicNs(); now < deadline; now = base::monotonicNs()) {
+    ArvBuffer* b = arv_stream_timeout_pop_buffer(stream_, (deadline - now) / 1000);
+    if (b == nullptr) break;
+    const bool ok = take(b, frame);
+    arv_stream_push_buffer(stream_, b);
+    if (ok) {
+      ++delivered_;
+      return FrameStatus::kOk;
+    }
+  }
+  if (base::monotonicNs() - last_frame_mono_ns_ > config_.aravis.lost_after_ms * kMsNs)
+    return lost("no frame for " + std::to_string(config_.aravis.lost_after_ms) + " ms");
+  return FrameStatus::kTimeout;
+}
+
+}  // namespace gonio::camera

@@ -1,0 +1,71 @@
+// A GigE Vision / USB3 Vision camera through Aravis 0.8: opened by id, serial
+// or address, configured from CameraConfig::aravis, streamed into a buffer pool
+// of configured depth. Frames come out as 8-bit grey; their sequence counts
+// frame ids (gaps included), so a gap in sequence is a frame the camera sent
+// and we lost. A lost camera (heartbeat lost, or no frame for lost_after_ms)
+// makes next() return kError, and later next() calls reopen it.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <string>
+
+#include "gonio/camera/camera.h"
+#include "gonio/camera/camera_config.h"
+
+typedef struct _ArvCamera ArvCamera;
+typedef struct _ArvStream ArvStream;
+typedef struct _ArvBuffer ArvBuffer;
+
+namespace gonio::camera {
+
+class AravisCamera final : public Camera {
+ public:
+  explicit AravisCamera(const CameraConfig& config) : config_(config) {}
+  ~AravisCamera() override { stop(); }
+  AravisCamera(const AravisCamera&) = delete;
+  AravisCamera& operator=(const AravisCamera&) = delete;
+
+  bool start() override;
+  void stop() override;
+  FrameStatus next(Frame* frame, std::chrono::milliseconds timeout) override;
+  std::string error() const override;
+  int width() const override { return width_; }
+  int height() const override { return height_; }
+  CameraStats stats() const override;
+
+ private:
+  // Connection stages: open the device, apply the config, start the stream.
+  bool open(std::string* why);
+  bool configure(std::string* why);
+  bool startStream(std::string* why);
+  // Drops the device without talking to it (it may be gone).
+  void close();
+  FrameStatus lost(const std::string& why);
+  FrameStatus reopen();
+  // A buffer that arrived: true with *frame filled, false if it was a failed
+  // or incomplete one (counted as a drop).
+  bool take(ArvBuffer* buffer, Frame* frame);
+  void countFrameId(std::uint64_t frame_id);
+  void setError(const std::string& e);
+  std::string name() const;
+  static void onControlLost(void* device, void* self);
+
+  CameraConfig config_;
+  ArvCamera* camera_ = nullptr;
+  ArvStream* stream_ = nullptr;
+  bool started_ = false;
+  std::atomic<bool> control_lost_{false};
+  int width_ = 0, height_ = 0;
+  std::int64_t last_frame_mono_ns_ = 0;
+  std::int64_t next_reopen_mono_ns_ = 0;
+  bool have_frame_id_ = false;
+  std::uint64_t last_frame_id_ = 0;
+  std::uint64_t sequence_ = 0;
+  std::atomic<std::uint64_t> delivered_{0}, dropped_{0};
+  mutable std::mutex error_mu_;
+  std::string error_;
+};
+
+}  // namespace gonio::camera

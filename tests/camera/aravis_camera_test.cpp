@@ -1,0 +1,203 @@
+// AravisCamera against Aravis' own fake GigE Vision camera, run in this process
+// on 127.0.0.1: the driver talks real GVCP/GVSP over loopback. The camera is
+// opened by address, so Aravis sends no discovery broadcast.
+#include <arv.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
+#include "camera_test_util.h"
+#include "gonio/base/clock.h"
+#include "gonio/base/units.h"
+#include "gonio/camera/factory.h"
+#include "gonio/vision/render.h"
+
+using namespace gonio::camera;
+using std::chrono::milliseconds;
+
+namespace {
+
+using gonio::base::kDeg;
+
+// The fake camera and the image it sends (copied into every frame it fills).
+class FakeGigECamera {
+ public:
+  ~FakeGigECamera() { stop(); }
+  bool start() {
+    gv_ = arv_gv_fake_camera_new("127.0.0.1", "GONIO01");
+    if (gv_ == nullptr || !arv_gv_fake_camera_is_running(gv_)) return false;
+    arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(gv_), fill, this);
+    return true;
+  }
+  void stop() {
+    if (gv_) g_object_unref(gv_);
+    gv_ = nullptr;
+  }
+  void show(const cv::Mat& image) {
+    std::lock_guard lock(mu_);
+    image_ = image.clone();
+  }
+  int filled() const { return filled_.load(); }
+
+ private:
+  static void fill(ArvBuffer* b, void* self, guint32, guint32, ArvPixelFormat) {
+    auto* me = static_cast<FakeGigECamera*>(self);
+    const int w = arv_buffer_get_image_width(b), h = arv_buffer_get_image_height(b);
+    auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(b, nullptr)));
+    std::lock_guard lock(me->mu_);
+    if (me->image_.cols == w && me->image_.rows == h && me->image_.isContinuous())
+      std::memcpy(data, me->image_.data, static_cast<size_t>(w) * h);
+    else
+      std::memset(data, 0, static_cast<size_t>(w) * h);
+    ++me->filled_;
+  }
+
+  ArvGvFakeCamera* gv_ = nullptr;
+  std::mutex mu_;
+  cv::Mat image_;
+  std::atomic<int> filled_{0};
+};
+
+// The half-size in-plane scene rendered at an angle.
+cv::Mat renderAt(double angle_deg) {
+  const CameraConfig s = gonio::test::syntheticConfig();
+  return gonio::vision::renderTarget(s.synthetic.camera, s.synthetic.target,
+                                     s.synthetic.axis.camFromTarget(angle_deg * kDeg),
+                                     s.synthetic.render)
+      .image;
+}
+
+CameraConfig aravisConfig(int width, int height) {
+  CameraConfig c;
+  c.id = "gige0";
+  c.backend = "aravis";
+  c.aravis.device = "127.0.0.1";
+  c.aravis.width = width;
+  c.aravis.height = height;
+  c.aravis.frame_rate = 50;
+  c.aravis.buffers = 4;
+  c.aravis.lost_after_ms = 600;
+  c.aravis.reopen_every_ms = 200;
+  return c;
+}
+
+class AravisCameraTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    image_ = renderAt(0);
+    fake_.show(image_);
+    if (!fake_.start()) {
+      std::printf("skip: Aravis' fake GigE Vision camera cannot run on 127.0.0.1 here\n");
+      std::fflush(stdout);
+      std::_Exit(77);
+    }
+    cam_ = makeCamera(aravisConfig(image_.cols, image_.rows), &why_);
+    ASSERT_TRUE(cam_) << why_;
+    ASSERT_TRUE(cam_->start()) << cam_->error();
+  }
+  // The next frame within 2 s (failing the test otherwise).
+  Frame grab() {
+    Frame f;
+    const FrameStatus s = cam_->next(&f, milliseconds(2000));
+    EXPECT_EQ(s, FrameStatus::kOk) << cam_->error();
+    return f;
+  }
+  FakeGigECamera fake_;
+  cv::Mat image_;
+  std::unique_ptr<Camera> cam_;
+  std::string why_;
+};
+
+}  // namespace
+
+TEST_F(AravisCameraTest, FramesAreTheRenderedImagesAtTheirAngles) {
+  EXPECT_EQ(cam_->width(), image_.cols);
+  EXPECT_EQ(cam_->height(), image_.rows);
+  for (double angle : {-25.0, 3.5, 40.0}) {
+    const cv::Mat want = renderAt(angle);
+    fake_.show(want);
+    // Frames already in flight carry the previous image; the new one follows.
+    bool seen = false;
+    for (int i = 0; i < 20 && !seen; ++i) {
+      const Frame f = grab();
+      if (f.image.empty()) break;
+      ASSERT_EQ(f.image.type(), CV_8UC1);
+      seen = f.image.size() == want.size() && cv::norm(f.image, want, cv::NORM_INF) == 0;
+    }
+    EXPECT_TRUE(seen) << "no frame equal to the image rendered at " << angle << " deg";
+  }
+}
+
+TEST_F(AravisCameraTest, SequenceCountsFrameIdsAndTimesAreNow) {
+  std::uint64_t last = 0;
+  std::int64_t last_t = 0;
+  for (int i = 0; i < 20; ++i) {
+    const Frame f = grab();
+    if (f.image.empty()) break;
+    if (i > 0) {
+      EXPECT_GT(f.sequence, last);
+      EXPECT_GT(f.t_capture_mono_ns, last_t);
+    }
+    const std::int64_t age = gonio::base::monotonicNs() - f.t_capture_mono_ns;
+    EXPECT_GE(age, 0);
+    EXPECT_LT(age, 500000000);  // received within the last 0.5 s
+    EXPECT_EQ(f.camera_id, "gige0");
+    last = f.sequence;
+    last_t = f.t_capture_mono_ns;
+  }
+  const CameraStats s = cam_->stats();
+  EXPECT_EQ(s.frames_delivered, 20u);
+  // Every frame id the camera sent is either delivered or counted as dropped.
+  EXPECT_EQ(last, s.frames_delivered + s.frames_dropped);
+}
+
+TEST_F(AravisCameraTest, LostCameraIsAnErrorAndComesBackWithoutANewObject) {
+  grab();
+  fake_.stop();
+  FrameStatus s = FrameStatus::kOk;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (s != FrameStatus::kError && gonio::test::secondsSince(t0) < 10) {
+    Frame f;
+    s = cam_->next(&f, milliseconds(100));
+  }
+  ASSERT_EQ(s, FrameStatus::kError);
+  EXPECT_NE(cam_->error().find("aravis camera 127.0.0.1"), std::string::npos) << cam_->error();
+  EXPECT_NE(cam_->error().find("no frame for 600 ms"), std::string::npos) << cam_->error();
+
+  const cv::Mat want = renderAt(12.25);
+  fake_.show(want);
+  ASSERT_TRUE(fake_.start());
+  bool back = false;
+  const auto t1 = std::chrono::steady_clock::now();
+  while (!back && gonio::test::secondsSince(t1) < 20) {
+    Frame f;
+    if (cam_->next(&f, milliseconds(100)) == FrameStatus::kOk)
+      back = cv::norm(f.image, want, cv::NORM_INF) == 0;
+  }
+  EXPECT_TRUE(back) << "no frame after the camera came back: " << cam_->error();
+  EXPECT_EQ(cam_->error(), "");
+}
+
+TEST(AravisCameraConfig, BadOptionsAreNamed) {
+  CameraConfig c = aravisConfig(320, 240);
+  c.aravis.pixel_format = "RGB8";
+  c.aravis.buffers = 0;
+  const std::string w = c.validate();
+  EXPECT_NE(w.find("pixel_format 'RGB8'"), std::string::npos) << w;
+  EXPECT_NE(w.find("buffers must be 1 to 64 (got 0)"), std::string::npos) << w;
+}
+
+TEST(AravisCameraConfig, NoCameraAtTheAddressIsAClearStartError) {
+  CameraConfig c = aravisConfig(320, 240);
+  c.aravis.device = "127.0.0.2";  // loopback, but nothing answers
+  auto cam = makeCamera(c);
+  ASSERT_TRUE(cam);
+  EXPECT_FALSE(cam->start());
+  EXPECT_NE(cam->error().find("aravis camera 127.0.0.2: cannot open"), std::string::npos)
+      << cam->error();
+}
