@@ -30,7 +30,7 @@ axes:
     mismatch_alarm_frames: 5                      # consecutive frames the calibration no longer fits
                                                   # (camera moved) -> CalibrationMismatch alarm bit
     camera:
-      backend: synthetic                          # folder | video | synthetic
+      backend: synthetic                          # folder | video | synthetic | aravis
       fps: 15
       buffer_frames: 2
       synthetic:
@@ -41,6 +41,23 @@ axes:
         render: {blur_px: 0.8, noise_grey: 1.5}
         trajectory: {kind: sine, amplitude_deg: 20, frequency_hz: 0.1, offset_deg: 0}
       # folder/video backends: path: DIR or FILE, loop: true, as_fast_as_possible: false
+      # aravis backend (GigE Vision / USB3 Vision; built when libaravis-dev is found):
+      #   backend: aravis
+      #   aravis:
+      #     device: 192.168.1.20                  # IP address (opened directly), or id / serial
+      #                                           # (found by a discovery broadcast); empty: the first
+      #     pixel_format: Mono8                   # Mono8 | Mono10 | Mono12 | Mono16 (reduced to 8 bit)
+      #                                           # | BayerRG8 | BayerGR8 | BayerGB8 | BayerBG8 (to grey)
+      #     offset_x: 0                           # region; width/height 0: the camera's own
+      #     offset_y: 0
+      #     width: 0
+      #     height: 0
+      #     exposure_us: 0                        # > 0: set; else the camera's own
+      #     gain: -1                              # >= 0: set
+      #     frame_rate: 0                         # > 0: set (free running)
+      #     buffers: 8                            # stream buffer pool depth (1 to 64)
+      #     lost_after_ms: 3000                   # no frame this long: camera fault, then reopen
+      #     reopen_every_ms: 1000                 # reopen attempts at most this often
     estimator:
       max_sigma_deg: 0.05                         # refuse answers less sure than this
       max_rms_px: 1.5

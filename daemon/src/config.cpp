@@ -103,6 +103,51 @@ std::string resolve(const fs::path& base, const std::string& p) {
   return (q.is_absolute() ? q : base / q).lexically_normal().string();
 }
 
+void readSynthetic(Section y, const fs::path& dir, camera::SyntheticConfig* sc,
+                   std::string* scene) {
+  std::string sp;
+  y.get("scene", &sp);
+  *scene = resolve(dir, sp);
+  y.get("mode", &sc->mode);
+  y.get("time_origin", &sc->time_origin);
+  y.get("grid_step_deg", &sc->grid_step_deg);
+  y.get("cache_frames", &sc->cache_frames);
+  y.get("ring_frames", &sc->ring_frames);
+  {
+    Section r = y.child("render");
+    r.get("blur_px", &sc->render.blur_sigma_px);
+    r.get("noise_grey", &sc->render.noise_sigma_grey);
+    r.get("exposure", &sc->render.exposure);
+    r.get("supersample", &sc->render.supersample);
+  }
+  Section t = y.child("trajectory");
+  auto& tr = sc->trajectory;
+  t.get("kind", &tr.kind);
+  t.get("amplitude_deg", &tr.amplitude_deg);
+  t.get("frequency_hz", &tr.frequency_hz);
+  t.get("offset_deg", &tr.offset_deg);
+  t.get("step_angles_deg", &tr.step_angles_deg);
+  t.get("hold_s", &tr.hold_s);
+  t.get("from_deg", &tr.from_deg);
+  t.get("to_deg", &tr.to_deg);
+  t.get("rate_deg_s", &tr.rate_deg_s);
+}
+
+void readAravis(Section a, camera::AravisConfig* ac) {
+  a.get("device", &ac->device);
+  a.get("pixel_format", &ac->pixel_format);
+  a.get("offset_x", &ac->offset_x);
+  a.get("offset_y", &ac->offset_y);
+  a.get("width", &ac->width);
+  a.get("height", &ac->height);
+  a.get("exposure_us", &ac->exposure_us);
+  a.get("gain", &ac->gain);
+  a.get("frame_rate", &ac->frame_rate);
+  a.get("buffers", &ac->buffers);
+  a.get("lost_after_ms", &ac->lost_after_ms);
+  a.get("reopen_every_ms", &ac->reopen_every_ms);
+}
+
 void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::string* scene) {
   s.get("id", &c->id);
   s.get("backend", &c->backend);
@@ -114,38 +159,8 @@ void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::st
   s.get("loop", &c->loop);
   s.get("buffer_frames", &c->buffer_frames);
   s.get("skip_unreadable_files", &c->skip_unreadable_files);
-  {
-    Section y = s.child("synthetic");
-    auto& sc = c->synthetic;
-    std::string sp;
-    y.get("scene", &sp);
-    *scene = resolve(dir, sp);
-    y.get("mode", &sc.mode);
-    y.get("time_origin", &sc.time_origin);
-    y.get("grid_step_deg", &sc.grid_step_deg);
-    y.get("cache_frames", &sc.cache_frames);
-    y.get("ring_frames", &sc.ring_frames);
-    {
-      Section r = y.child("render");
-      r.get("blur_px", &sc.render.blur_sigma_px);
-      r.get("noise_grey", &sc.render.noise_sigma_grey);
-      r.get("exposure", &sc.render.exposure);
-      r.get("supersample", &sc.render.supersample);
-    }
-    {
-      Section t = y.child("trajectory");
-      auto& tr = sc.trajectory;
-      t.get("kind", &tr.kind);
-      t.get("amplitude_deg", &tr.amplitude_deg);
-      t.get("frequency_hz", &tr.frequency_hz);
-      t.get("offset_deg", &tr.offset_deg);
-      t.get("step_angles_deg", &tr.step_angles_deg);
-      t.get("hold_s", &tr.hold_s);
-      t.get("from_deg", &tr.from_deg);
-      t.get("to_deg", &tr.to_deg);
-      t.get("rate_deg_s", &tr.rate_deg_s);
-    }
-  }
+  readSynthetic(s.child("synthetic"), dir, &c->synthetic, scene);
+  readAravis(s.child("aravis"), &c->aravis);
   {
     Section f = s.child("faults");
     f.get("stall_at_s", &c->faults.stall_at_s);
