@@ -43,6 +43,8 @@ class FakeGigECamera {
     image_ = image.clone();
   }
   int filled() const { return filled_.load(); }
+  // Each GVSP packet is lost with this probability (the fake camera does not resend).
+  void losePackets(double ratio) { g_object_set(gv_, "gvsp-lost-ratio", ratio, nullptr); }
 
  private:
   static void fill(ArvBuffer* b, void* self, guint32, guint32, ArvPixelFormat) {
@@ -154,6 +156,26 @@ TEST_F(AravisCameraTest, SequenceCountsFrameIdsAndTimesAreNow) {
   EXPECT_EQ(s.frames_delivered, 20u);
   // Every frame id the camera sent is either delivered or counted as dropped.
   EXPECT_EQ(last, s.frames_delivered + s.frames_dropped);
+}
+
+TEST_F(AravisCameraTest, LostPacketsCostFramesThatAreCountedNeverWrongImages) {
+  fake_.losePackets(0.01);  // ~55 packets a frame: about 4 frames in 10 incomplete
+  std::uint64_t last = 0;
+  for (int i = 0; i < 40; ++i) {
+    const Frame f = grab();
+    if (f.image.empty()) break;
+    EXPECT_EQ(cv::norm(f.image, image_, cv::NORM_INF), 0) << "frame " << f.sequence;
+    EXPECT_GT(f.sequence, last);
+    last = f.sequence;
+  }
+  const CameraStats s = cam_->stats();
+  EXPECT_EQ(s.frames_delivered, 40u);
+  EXPECT_GT(s.frames_dropped, 0u);
+  EXPECT_EQ(last, s.frames_delivered + s.frames_dropped);
+  // no more drops than frames the camera sent
+  EXPECT_LE(s.frames_delivered + s.frames_dropped, static_cast<std::uint64_t>(fake_.filled()));
+  std::printf("40 frames delivered, %llu dropped at 1 %% packet loss\n",
+              static_cast<unsigned long long>(s.frames_dropped));
 }
 
 TEST_F(AravisCameraTest, LostCameraIsAnErrorAndComesBackWithoutANewObject) {

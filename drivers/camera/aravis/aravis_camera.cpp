@@ -216,26 +216,26 @@ FrameStatus AravisCamera::reopen() {
 }
 
 // Frame ids are 16 bit on GigE Vision 1 (0 invalid, 65535 wraps to 1), 64 bit
-// on GigE Vision 2 / USB3 Vision; a frame id below the last is a wrap.
-void AravisCamera::countFrameId(std::uint64_t id) {
+// on GigE Vision 2 / USB3 Vision. An id at or below the last one that is not a
+// 16-bit wrap is a frame that arrived late (it was counted in the gap already).
+bool AravisCamera::countFrameId(std::uint64_t id) {
   std::uint64_t gap = 0;
   if (have_frame_id_) {
-    if (id > last_frame_id_)
-      gap = id - last_frame_id_ - 1;
-    else if (last_frame_id_ <= 0xFFFF)
-      gap = (0xFFFF - last_frame_id_) + (id >= 1 ? id - 1 : 0);
+    const bool wrap = last_frame_id_ >= 0xFF00 && last_frame_id_ <= 0xFFFF && id < 0x100;
+    if (id <= last_frame_id_ && !wrap) return false;
+    gap = wrap ? (0xFFFF - last_frame_id_) + (id >= 1 ? id - 1 : 0) : id - last_frame_id_ - 1;
   }
   have_frame_id_ = true;
   last_frame_id_ = id;
   dropped_ += gap;
   sequence_ += gap + 1;
+  return true;
 }
 
 bool AravisCamera::take(ArvBuffer* b, Frame* frame) {
-  const ArvBufferStatus status = arv_buffer_get_status(b);
-  countFrameId(arv_buffer_get_frame_id(b));
+  if (!countFrameId(arv_buffer_get_frame_id(b))) return false;  // late: dropped already
   std::string why;
-  if (status != ARV_BUFFER_STATUS_SUCCESS || !toGrey(b, &frame->image, &why)) {
+  if (arv_buffer_get_status(b) != ARV_BUFFER_STATUS_SUCCESS || !toGrey(b, &frame->image, &why)) {
     ++dropped_;
     return false;
   }

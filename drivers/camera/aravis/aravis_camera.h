@@ -47,7 +47,8 @@ class AravisCamera final : public Camera {
   // A buffer that arrived: true with *frame filled, false if it was a failed
   // or incomplete one (counted as a drop).
   bool take(ArvBuffer* buffer, Frame* frame);
-  void countFrameId(std::uint64_t frame_id);
+  // Counts the gap before frame_id; false if the frame came late (out of order).
+  bool countFrameId(std::uint64_t frame_id);
   void setError(const std::string& e);
   std::string name() const;
   static void onControlLost(void* device, void* self);
