@@ -15,6 +15,7 @@
 #include "gonio/base/clock.h"
 #include "gonio/base/units.h"
 #include "gonio/camera/factory.h"
+#include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/render.h"
 
 using namespace gonio::camera;
@@ -65,9 +66,9 @@ class FakeGigECamera {
   std::atomic<int> filled_{0};
 };
 
-// The half-size in-plane scene rendered at an angle.
-cv::Mat renderAt(double angle_deg) {
-  const CameraConfig s = gonio::test::syntheticConfig();
+// The in-plane scene (half size and cheap unless full) rendered at an angle.
+cv::Mat renderAt(double angle_deg, bool full = false) {
+  const CameraConfig s = gonio::test::syntheticConfig(!full);
   return gonio::vision::renderTarget(s.synthetic.camera, s.synthetic.target,
                                      s.synthetic.axis.camFromTarget(angle_deg * kDeg),
                                      s.synthetic.render)
@@ -88,16 +89,21 @@ CameraConfig aravisConfig(int width, int height) {
   return c;
 }
 
+// Starts the fake camera (or exits 77, saying why: the test cannot run here).
+void startOrSkip(FakeGigECamera* fake) {
+  if (fake->start()) return;
+  std::printf("skip: Aravis' fake GigE Vision camera cannot run on 127.0.0.1 here\n");
+  std::fflush(stdout);
+  std::_Exit(77);
+}
+
 class AravisCameraTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    image_ = renderAt(0);
+  void SetUp() override { startWith(renderAt(0)); }
+  void startWith(const cv::Mat& image) {
+    image_ = image;
     fake_.show(image_);
-    if (!fake_.start()) {
-      std::printf("skip: Aravis' fake GigE Vision camera cannot run on 127.0.0.1 here\n");
-      std::fflush(stdout);
-      std::_Exit(77);
-    }
+    startOrSkip(&fake_);
     cam_ = makeCamera(aravisConfig(image_.cols, image_.rows), &why_);
     ASSERT_TRUE(cam_) << why_;
     ASSERT_TRUE(cam_->start()) << cam_->error();
@@ -132,6 +138,36 @@ TEST_F(AravisCameraTest, FramesAreTheRenderedImagesAtTheirAngles) {
       seen = f.image.size() == want.size() && cv::norm(f.image, want, cv::NORM_INF) == 0;
     }
     EXPECT_TRUE(seen) << "no frame equal to the image rendered at " << angle << " deg";
+  }
+}
+
+// The full-quality 640x480 scene through GVSP, measured with its own truth as
+// the calibration: the angle out is the angle the image was rendered at.
+TEST(AravisCameraAngles, MeasuredAngleIsTheRenderedAngle) {
+  FakeGigECamera fake;
+  fake.show(renderAt(0, true));
+  startOrSkip(&fake);
+  auto cam = makeCamera(aravisConfig(640, 480));
+  ASSERT_TRUE(cam && cam->start()) << (cam ? cam->error() : "no camera");
+  const CameraConfig scene = gonio::test::syntheticConfig(false);
+  gonio::vision::AxisCalibration truth;
+  truth.camera = scene.synthetic.camera;
+  truth.target = scene.synthetic.target;
+  truth.axis = scene.synthetic.axis;
+  gonio::vision::FrameMeasurer measurer(truth);
+  for (double angle : {-31.0, 7.25, 52.5}) {
+    const cv::Mat want = renderAt(angle, true);
+    fake.show(want);
+    Frame f;
+    for (int i = 0; i < 20; ++i) {  // skip frames in flight with the previous image
+      ASSERT_EQ(cam->next(&f, milliseconds(2000)), FrameStatus::kOk) << cam->error();
+      if (cv::norm(f.image, want, cv::NORM_INF) == 0) break;
+    }
+    const auto out = measurer.measure(f.image);
+    ASSERT_TRUE(out.result.ok()) << "at " << angle << " deg";
+    EXPECT_NEAR(out.result.theta_rad / kDeg, angle, 0.01);
+    std::printf("rendered %+.4f deg, measured through Aravis %+.4f deg\n", angle,
+                out.result.theta_rad / kDeg);
   }
 }
 
