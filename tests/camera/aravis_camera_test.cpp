@@ -219,25 +219,49 @@ TEST_F(AravisCameraTest, LostCameraIsAnErrorAndComesBackWithoutANewObject) {
   fake_.stop();
   FrameStatus s = FrameStatus::kOk;
   const auto t0 = std::chrono::steady_clock::now();
+  double longest_s = 0;
   while (s != FrameStatus::kError && gonio::test::secondsSince(t0) < 10) {
     Frame f;
+    const auto t = std::chrono::steady_clock::now();
     s = cam_->next(&f, milliseconds(100));
+    longest_s = std::max(longest_s, gonio::test::secondsSince(t));
   }
   ASSERT_EQ(s, FrameStatus::kError);
+  std::printf("camera fault after %.2f s; longest next(100 ms) %.2f s\n",
+              gonio::test::secondsSince(t0), longest_s);
+  EXPECT_LT(longest_s, 0.5);
   EXPECT_NE(cam_->error().find("aravis camera 127.0.0.1"), std::string::npos) << cam_->error();
   EXPECT_NE(cam_->error().find("no frame for 600 ms"), std::string::npos) << cam_->error();
+
+  // While it is away: camera fault on every call, each within its timeout.
+  const auto t_away = std::chrono::steady_clock::now();
+  longest_s = 0;
+  while (gonio::test::secondsSince(t_away) < 1.5) {
+    Frame f;
+    const auto t = std::chrono::steady_clock::now();
+    EXPECT_EQ(cam_->next(&f, milliseconds(100)), FrameStatus::kError);
+    longest_s = std::max(longest_s, gonio::test::secondsSince(t));
+  }
+  EXPECT_LT(longest_s, 0.5);
+  EXPECT_NE(cam_->error().find("aravis camera 127.0.0.1"), std::string::npos) << cam_->error();
 
   const cv::Mat want = renderAt(12.25);
   fake_.show(want);
   ASSERT_TRUE(fake_.start());
   bool back = false;
+  longest_s = 0;
   const auto t1 = std::chrono::steady_clock::now();
   while (!back && gonio::test::secondsSince(t1) < 20) {
     Frame f;
+    const auto t = std::chrono::steady_clock::now();
     if (cam_->next(&f, milliseconds(100)) == FrameStatus::kOk)
       back = cv::norm(f.image, want, cv::NORM_INF) == 0;
+    longest_s = std::max(longest_s, gonio::test::secondsSince(t));
   }
   EXPECT_TRUE(back) << "no frame after the camera came back: " << cam_->error();
+  std::printf("back after %.2f s; longest next(100 ms) meanwhile %.2f s\n",
+              gonio::test::secondsSince(t1), longest_s);
+  EXPECT_LT(longest_s, 0.5);
   EXPECT_EQ(cam_->error(), "");
 }
 

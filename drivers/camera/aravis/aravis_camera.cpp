@@ -145,8 +145,10 @@ bool AravisCamera::configure(std::string* why) {
   }
   if (!e) {
     step = "region";
-    int x = 0, y = 0;
-    arv_camera_get_region(camera_, &x, &y, &width_, &height_, &e);
+    int x = 0, y = 0, w = 0, h = 0;
+    arv_camera_get_region(camera_, &x, &y, &w, &h, &e);
+    width_ = w;
+    height_ = h;
   }
   if (e) *why = "cannot set " + step + ": " + message(&e);
   return *why == "";
@@ -187,32 +189,63 @@ bool AravisCamera::start() {
     return false;
   }
   started_ = true;
+  connected_ = true;
   setError("");
   return true;
 }
 
 void AravisCamera::stop() {
   if (!started_) return;
-  if (camera_ && !control_lost_) arv_camera_stop_acquisition(camera_, nullptr);
+  {
+    std::lock_guard lock(mu_);
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  if (worker_.joinable()) worker_.join();
+  if (connected_ && camera_ && !control_lost_) arv_camera_stop_acquisition(camera_, nullptr);
   close();
-  started_ = false;
+  started_ = connected_ = stopping_ = false;
 }
 
+// Closing a vanished device blocks for seconds (GVCP retries), and so does
+// each attempt to open it: both run on the worker, so next() keeps its timeout.
 FrameStatus AravisCamera::lost(const std::string& why) {
-  close();
+  g_signal_handlers_disconnect_by_data(arv_camera_get_device(camera_), this);
   setError(name() + ": " + why + "; reopening every " +
            std::to_string(config_.aravis.reopen_every_ms) + " ms");
-  next_reopen_mono_ns_ = base::monotonicNs() + config_.aravis.reopen_every_ms * kMsNs;
+  {
+    std::lock_guard lock(mu_);
+    connected_ = false;
+  }
+  if (worker_.joinable()) worker_.join();  // it ended when it last connected
+  worker_ = std::thread([this] { reconnect(); });
   return FrameStatus::kError;
 }
 
-FrameStatus AravisCamera::reopen() {
-  if (base::monotonicNs() < next_reopen_mono_ns_) return FrameStatus::kError;
-  std::string why;
-  if (!open(&why)) return lost(why);
+void AravisCamera::reconnect() {
+  close();
+  const auto every = std::chrono::milliseconds(config_.aravis.reopen_every_ms);
+  for (;;) {
+    {
+      std::unique_lock lock(mu_);
+      if (cv_.wait_for(lock, every, [this] { return stopping_; })) return;
+    }
+    std::string why;
+    if (open(&why)) break;
+    close();
+    setError(name() + ": " + why + "; reopening every " + std::to_string(every.count()) + " ms");
+  }
   have_frame_id_ = false;  // a camera that restarted counts its frame ids anew
   setError("");
-  return FrameStatus::kTimeout;
+  std::lock_guard lock(mu_);
+  connected_ = true;
+  cv_.notify_all();
+}
+
+// Waits (up to timeout) for the worker to reconnect; false if it has not.
+bool AravisCamera::waitConnected(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mu_);
+  return cv_.wait_for(lock, timeout, [this] { return connected_; });
 }
 
 // Frame ids are 16 bit on GigE Vision 1 (0 invalid, 65535 wraps to 1), 64 bit
@@ -255,7 +288,7 @@ FrameStatus AravisCamera::next(Frame* frame, std::chrono::milliseconds timeout) 
     setError(name() + ": not started");
     return FrameStatus::kError;
   }
-  if (stream_ == nullptr) return reopen();
+  if (!waitConnected(timeout)) return FrameStatus::kError;
   if (control_lost_) return lost("control of the camera was lost (heartbeat)");
   const std::int64_t deadline = base::monotonicNs() + timeout.count() * kMsNs;
   for (std::int64_t now = base::monotonicNs(); now < deadline; now = base::monotonicNs()) {

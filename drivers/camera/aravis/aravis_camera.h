@@ -3,13 +3,16 @@
 // of configured depth. Frames come out as 8-bit grey; their sequence counts
 // frame ids (gaps included), so a gap in sequence is a frame the camera sent
 // and we lost. A lost camera (heartbeat lost, or no frame for lost_after_ms)
-// makes next() return kError, and later next() calls reopen it.
+// makes next() return kError while a worker thread reopens it; next() waits
+// for it (never longer than its timeout), so the same object streams again.
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <mutex>
 #include <string>
+#include <thread>
 
 #include "gonio/camera/camera.h"
 #include "gonio/camera/camera_config.h"
@@ -42,8 +45,10 @@ class AravisCamera final : public Camera {
   bool startStream(std::string* why);
   // Drops the device without talking to it (it may be gone).
   void close();
+  // The camera is gone: closes it and starts the worker that reopens it.
   FrameStatus lost(const std::string& why);
-  FrameStatus reopen();
+  void reconnect();  // the worker
+  bool waitConnected(std::chrono::milliseconds timeout);
   // A buffer that arrived: true with *frame filled, false if it was a failed
   // or incomplete one (counted as a drop).
   bool take(ArvBuffer* buffer, Frame* frame);
@@ -57,10 +62,15 @@ class AravisCamera final : public Camera {
   ArvCamera* camera_ = nullptr;
   ArvStream* stream_ = nullptr;
   bool started_ = false;
+  // connected_: camera_ and stream_ are the main thread's; otherwise the
+  // worker's (it closes the lost camera and reopens it).
+  std::thread worker_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool connected_ = false, stopping_ = false;
   std::atomic<bool> control_lost_{false};
-  int width_ = 0, height_ = 0;
+  std::atomic<int> width_{0}, height_{0};
   std::int64_t last_frame_mono_ns_ = 0;
-  std::int64_t next_reopen_mono_ns_ = 0;
   bool have_frame_id_ = false;
   std::uint64_t last_frame_id_ = 0;
   std::uint64_t sequence_ = 0;
