@@ -266,10 +266,14 @@ bool AravisCamera::countFrameId(std::uint64_t id) {
 }
 
 bool AravisCamera::take(ArvBuffer* b, Frame* frame) {
-  if (!countFrameId(arv_buffer_get_frame_id(b))) return false;  // late: dropped already
+  // An incomplete or failed buffer is not counted here: its frame id may be
+  // unreliable (a lost leader), and the next good frame's id gap counts it.
+  if (arv_buffer_get_status(b) != ARV_BUFFER_STATUS_SUCCESS) return false;
   std::string why;
-  if (arv_buffer_get_status(b) != ARV_BUFFER_STATUS_SUCCESS || !toGrey(b, &frame->image, &why)) {
+  if (!countFrameId(arv_buffer_get_frame_id(b))) return false;  // late: dropped already
+  if (!toGrey(b, &frame->image, &why)) {
     ++dropped_;
+    setError(name() + ": frame " + std::to_string(sequence_) + " dropped: " + why);
     return false;
   }
   // The system timestamp is the host's CLOCK_REALTIME at arrival (Aravis 0.8).

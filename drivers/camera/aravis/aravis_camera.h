@@ -49,8 +49,9 @@ class AravisCamera final : public Camera {
   FrameStatus lost(const std::string& why);
   void reconnect();  // the worker
   bool waitConnected(std::chrono::milliseconds timeout);
-  // A buffer that arrived: true with *frame filled, false if it was a failed
-  // or incomplete one (counted as a drop).
+  // A buffer that arrived: true with *frame filled; false for a failed or
+  // incomplete one (the frame-id gap before the next good one counts it) or a
+  // late or unconvertible one.
   bool take(ArvBuffer* buffer, Frame* frame);
   // Counts the gap before frame_id; false if the frame came late (out of order).
   bool countFrameId(std::uint64_t frame_id);
