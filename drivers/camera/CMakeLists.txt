@@ -1,6 +1,7 @@
 # gonio::camera — the Camera interface, its config and factory, and the
 # file-backed backends (file/: image folder, video file, synthetic scene).
-# Hardware backends (v4l2/, libcamera/, aravis/) will sit beside file/.
+# aravis/ (GigE Vision / USB3 Vision through Aravis 0.8) is built when found
+# (WITH_ARAVIS below); v4l2/ and libcamera/ will sit beside it.
 # gonio::vision is linked because the synthetic scene's config carries the
 # vision truth types and file/synthetic_camera.cpp renders with it; nothing
 # else here uses it.
