@@ -1,10 +1,6 @@
 // Calibration files are complete or refused (a file cut at any byte), and the
 // sign of the angle is one per rig (the rule of axis_model.h, stored in the
 // file), through the real `gonio` binary and the reader both.
-// GCC 12 reports a false -Wrestrict inside std::string concatenation
-// (GCC bug 105329); nothing here overlaps.
-#pragma GCC diagnostic ignored "-Wrestrict"
-
 #include "gonio/io/calibration_file.h"
 
 #include <gtest/gtest.h>

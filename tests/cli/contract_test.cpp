@@ -1,10 +1,6 @@
 // The `gonio` command-line contract, end to end through the real binary:
 // simulate -> calibrate -> measure -> report, compared with the truth, and
 // every bad input: one error line naming the file, non-zero exit, no output.
-// GCC 12 reports a false -Wrestrict inside std::string concatenation
-// (GCC bug 105329); nothing here overlaps.
-#pragma GCC diagnostic ignored "-Wrestrict"
-
 #include <gtest/gtest.h>
 
 #include <cmath>

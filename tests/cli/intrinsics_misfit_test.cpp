@@ -2,7 +2,6 @@
 // axis views clearly worse than the same intrinsics refined on them: off
 // where the board turns, they would put a scale error on every angle (the
 // side view of issue 6). The true intrinsics give no such warning.
-#pragma GCC diagnostic ignored "-Wrestrict"  // GCC bug 105329, as in contract_test.cpp
 
 #include <gtest/gtest.h>
 

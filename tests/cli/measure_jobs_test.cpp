@@ -2,7 +2,6 @@
 // N threads, and nothing a user sees depends on N: ANGLES.csv byte for byte,
 // stdout, and stderr (progress lines in frame order, the moved-camera warning
 // naming the same frames, the same error for the first bad file).
-#pragma GCC diagnostic ignored "-Wrestrict"  // GCC bug 105329, as in contract_test.cpp
 
 #include <gtest/gtest.h>
 

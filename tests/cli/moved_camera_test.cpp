@@ -3,7 +3,6 @@
 // point is off by 2 px (the image has moved by 2 px since). Every frame is
 // calibration_mismatch, none ok, and one warning line says the calibration no
 // longer fits. The same images with the true calibration: all ok, no warning.
-#pragma GCC diagnostic ignored "-Wrestrict"  // GCC bug 105329, as in contract_test.cpp
 
 #include <gtest/gtest.h>
 
