@@ -148,6 +148,10 @@ void readAravis(Section a, camera::AravisConfig* ac) {
   a.get("reopen_every_ms", &ac->reopen_every_ms);
 }
 
+void readV4l2(Section v, camera::V4l2Config* vc) { v.get("device", &vc->device); }
+
+void readLibcamera(Section l, camera::LibcameraConfig* lc) { l.get("device", &lc->device); }
+
 void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::string* scene) {
   s.get("id", &c->id);
   s.get("backend", &c->backend);
@@ -161,6 +165,8 @@ void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::st
   s.get("skip_unreadable_files", &c->skip_unreadable_files);
   readSynthetic(s.child("synthetic"), dir, &c->synthetic, scene);
   readAravis(s.child("aravis"), &c->aravis);
+  readV4l2(s.child("v4l2"), &c->v4l2);
+  readLibcamera(s.child("libcamera"), &c->libcamera);
   {
     Section f = s.child("faults");
     f.get("stall_at_s", &c->faults.stall_at_s);

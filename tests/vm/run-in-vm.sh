@@ -5,7 +5,8 @@
 #
 #   tests/vm/run-in-vm.sh --setup       install qemu, fetch the kernel, build the
 #                                       initramfs (as root; idempotent, cached)
-#   tests/vm/run-in-vm.sh --check       exit 0 if the VM can run, else say why (1)
+#   tests/vm/run-in-vm.sh --check [MOD...]  exit 0 if the VM can run (with the
+#                                       extra modules MOD built), else say why (1)
 #   tests/vm/run-in-vm.sh [--] CMD ...  run CMD in the VM
 #
 # CMD runs as root in the current directory with the caller's exported
@@ -188,17 +189,52 @@ initrd_current() {
   [ -f "$CACHE/initrd.gz" ] && [ "$(cat "$CACHE/init.md5" 2> /dev/null)" = "$(guest_init | md5sum)" ]
 }
 
+# Modules Debian's kernel does not ship (v4l2loopback, vimc): each is built
+# by tests/vm/modules/<name>.sh, run as root by --setup with KVER (the cached
+# kernel's release), KPKG_VERSION (its Debian version, e.g. 6.1.194-1),
+# BUSYBOX and OUT (the folder for <name>.ko). It must leave OUT/<name>.ko or
+# fail saying why; it runs only while OUT/<name>.ko is missing.
+EXTRA_DIR=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/modules
+extra_modules() {
+  local f
+  for f in "$EXTRA_DIR"/*.sh; do [ -f "$f" ] && basename "$f" .sh; done
+}
+extra_missing() {   # the extra modules (all, or those named) not built yet
+  local m kver
+  kver=$(cat "$CACHE/kver" 2> /dev/null) || { extra_modules; return; }
+  for m in ${*:-$(extra_modules)}; do
+    [ -f "$CACHE/modules/$kver/updates/$m.ko" ] || echo "$m"
+  done
+}
+build_extra() {
+  local m kver out rc=0
+  kver=$(cat "$CACHE/kver"); out=$CACHE/modules/$kver/updates
+  mkdir -p "$out"
+  for m in $(extra_missing); do
+    echo "run-in-vm: building $m for $kver (once)" >&2
+    KVER=$kver BUSYBOX=$CACHE/busybox OUT=$out \
+      KPKG_VERSION=$(awk '/^Package: linux-image/ {print $4}' "$CACHE/versions") \
+      bash "$EXTRA_DIR/$m.sh" >&2 || { echo "run-in-vm: building $m failed" >&2; rc=1; }
+  done
+  mkdir -p "$CACHE/dm/lib" && ln -sfn ../../modules "$CACHE/dm/lib/modules"
+  "$CACHE/busybox" depmod -b "$CACHE/dm" "$kver"; rm -rf "$CACHE/dm"
+  return $rc
+}
+
 setup() {
-  [ -n "$(not_ready)" ] || { cat "$CACHE/versions"; return 0; }
-  [ "$(id -u)" = 0 ] || die "--setup needs root: $(not_ready)"
+  [ -n "$(not_ready)$(extra_missing)" ] || { cat "$CACHE/versions"; return 0; }
+  [ "$(id -u)" = 0 ] || die "--setup needs root: $(not_ready)$(extra_missing)"
   mkdir -p "$CACHE"
   exec 9> "$CACHE/lock"; flock 9
   install_qemu
   [ -f "$CACHE/kver" ] || fetch_kernel
   [ -e "$CACHE/kernel" ] || pick_kernel
   initrd_current || build_initrd
+  local rc=0
+  build_extra || rc=1
   exec 9>&-
   cat "$CACHE/versions"
+  return $rc
 }
 
 # Why the VM cannot run here (empty: it can).
@@ -319,8 +355,11 @@ run() {
 
 case ${1:-} in
   --setup) setup ;;
-  --check) why=$(not_ready); [ -z "$why" ] || { echo "$why"; exit 1; } ;;
+  --check)
+    shift; why=$(not_ready)
+    [ -n "$why" ] || [ $# = 0 ] || why=$(m=$(extra_missing "$@"); [ -z "$m" ] || echo "module not built:" $m)
+    [ -z "$why" ] || { echo "$why"; exit 1; } ;;
   --) shift; [ $# -gt 0 ] || die "no command given"; run "$@" ;;
-  "" | -*) die "usage: $0 --setup | --check | [--] COMMAND [ARGS...]" ;;
+  "" | -*) die "usage: $0 --setup | --check [MODULE...] | [--] COMMAND [ARGS...]" ;;
   *) run "$@" ;;
 esac

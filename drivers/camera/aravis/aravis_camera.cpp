@@ -310,4 +310,22 @@ FrameStatus AravisCamera::next(Frame* frame, std::chrono::milliseconds timeout) 
   return FrameStatus::kTimeout;
 }
 
+// The devices Aravis' discovery found (ids, models, serials, addresses); the
+// modes are not read (that needs opening each camera).
+bool listAravisCameras(std::vector<CameraInfo>* cameras, std::string* /*why*/) {
+  arv_update_device_list();
+  const unsigned n = arv_get_n_devices();
+  for (unsigned i = 0; i < n; ++i) {
+    auto text = [](const char* s) { return std::string(s ? s : ""); };
+    CameraInfo info;
+    info.backend = "aravis";
+    info.device = text(arv_get_device_id(i));
+    info.model = text(arv_get_device_vendor(i)) + " " + text(arv_get_device_model(i));
+    info.serial = text(arv_get_device_serial_nbr(i));
+    info.address = text(arv_get_device_address(i));
+    cameras->push_back(std::move(info));
+  }
+  return true;
+}
+
 }  // namespace gonio::camera

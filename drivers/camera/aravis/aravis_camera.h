@@ -16,6 +16,7 @@
 
 #include "gonio/camera/camera.h"
 #include "gonio/camera/camera_config.h"
+#include "gonio/camera/factory.h"
 
 typedef struct _ArvCamera ArvCamera;
 typedef struct _ArvStream ArvStream;
@@ -79,5 +80,8 @@ class AravisCamera final : public Camera {
   mutable std::mutex error_mu_;
   std::string error_;
 };
+
+// The cameras Aravis' discovery sees (a broadcast on every interface).
+bool listAravisCameras(std::vector<CameraInfo>* cameras, std::string* why);
 
 }  // namespace gonio::camera

@@ -5,6 +5,8 @@
 #include <sstream>
 #include <vector>
 
+#include "gonio/camera/factory.h"
+
 namespace gonio::camera {
 
 namespace {
@@ -82,8 +84,6 @@ std::string SyntheticConfig::validate() const {
   return join(w);
 }
 
-bool aravisBuilt();  // factory.cpp: whether this build has the Aravis backend
-
 std::string AravisConfig::validate() const {
   static const char* kFormats[] = {"Mono8",    "Mono10",   "Mono12",   "Mono16",
                                    "BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8"};
@@ -101,7 +101,22 @@ std::string AravisConfig::validate() const {
                 ")");
   if (lost_after_ms < 1 || reopen_every_ms < 1)
     w.push_back("aravis: lost_after_ms and reopen_every_ms must be 1 ms or more");
-  if (!aravisBuilt()) w.push_back("aravis: this build has no Aravis backend (WITH_ARAVIS off)");
+  if (!backendBuilt("aravis"))
+    w.push_back("aravis: this build has no Aravis backend (WITH_ARAVIS off)");
+  return join(w);
+}
+
+std::string V4l2Config::validate() const {
+  std::vector<std::string> w;
+  if (device.empty()) w.push_back("v4l2: device must name a capture node (e.g. /dev/video0)");
+  if (!backendBuilt("v4l2")) w.push_back("v4l2: this build has no V4L2 backend (WITH_V4L2 off)");
+  return join(w);
+}
+
+std::string LibcameraConfig::validate() const {
+  std::vector<std::string> w;
+  if (!backendBuilt("libcamera"))
+    w.push_back("libcamera: this build has no libcamera backend (WITH_LIBCAMERA off)");
   return join(w);
 }
 
@@ -115,8 +130,13 @@ std::string CameraConfig::validate() const {
     w.push_back(synthetic.validate());
   } else if (backend == "aravis") {
     w.push_back(aravis.validate());
+  } else if (backend == "v4l2") {
+    w.push_back(v4l2.validate());
+  } else if (backend == "libcamera") {
+    w.push_back(libcamera.validate());
   } else {
-    w.push_back("camera backend '" + backend + "' is not one of folder, video, synthetic, aravis");
+    w.push_back("camera backend '" + backend +
+                "' is not one of folder, video, synthetic, aravis, v4l2, libcamera");
   }
   if (!as_fast_as_possible && (!(fps > 0) || !std::isfinite(fps) || fps > 100000))
     w.push_back("fps must be above 0 and at most 100000 (got " + str(fps) +

@@ -16,6 +16,9 @@ struct Frame {
   std::uint64_t sequence = 0;          // increments by one per delivered frame
   std::int64_t t_capture_mono_ns = 0;  // CLOCK_MONOTONIC
   std::int64_t t_capture_wall_ns = 0;  // CLOCK_REALTIME
+  // The camera's own timestamp of the exposure (its clock, its epoch), 0 if
+  // the backend has none; t_capture_mono_ns is the host's best estimate.
+  std::int64_t t_device_ns = 0;
   std::string camera_id;
   // Synthetic sources only: the true angle of the frame (deg), NaN otherwise.
   double truth_angle_deg = std::numeric_limits<double>::quiet_NaN();

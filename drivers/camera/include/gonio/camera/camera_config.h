@@ -83,13 +83,30 @@ struct AravisConfig {
   std::string validate() const;
 };
 
+// A V4L2 capture device (USB/UVC, CSI); built only WITH_V4L2. The options are
+// filled in by drivers/camera/v4l2 (issue 8).
+struct V4l2Config {
+  std::string device = "/dev/video0";  // the capture node
+
+  std::string validate() const;
+};
+
+// A libcamera camera (Raspberry Pi-class CSI sensors, vimc in the tests); built
+// only WITH_LIBCAMERA. The options are filled in by drivers/camera/libcamera.
+struct LibcameraConfig {
+  std::string device;  // libcamera's camera id (`gonio cameras`); empty: the first
+
+  std::string validate() const;
+};
+
 // Bounds on what a config may ask for (memory for cached/ring images).
 inline constexpr std::uint64_t kMaxSyntheticImageBytes = 1ull << 30;  // 1 GiB
 inline constexpr int kMaxBufferFrames = 64;
 
 struct CameraConfig {
-  std::string id = "cam0";            // copied into every Frame::camera_id
-  std::string backend = "synthetic";  // "folder" | "video" | "synthetic" | "aravis"
+  std::string id = "cam0";  // copied into every Frame::camera_id
+  // "folder" | "video" | "synthetic" | "aravis" | "v4l2" | "libcamera"
+  std::string backend = "synthetic";
   // folder: a folder of PNG/JPEG images (.png, .jpg, .jpeg, any case), played
   // in byte-wise name order; video: a video file cv::VideoCapture can read.
   std::string path;
@@ -105,6 +122,8 @@ struct CameraConfig {
   bool skip_unreadable_files = false;
   SyntheticConfig synthetic;
   AravisConfig aravis;
+  V4l2Config v4l2;
+  LibcameraConfig libcamera;
   FaultInjection faults;
 
   // Empty when valid, otherwise every problem found, in words ("; " separated).
