@@ -81,8 +81,9 @@ class Daemon {
   void checkStale(size_t axis, std::int64_t now);
   void feedWatchdog(std::int64_t now);
   void reload();
-  AxisState loadState(const AxisConfig& a) const;
+  AxisState loadState(const AxisConfig& a);
   void applyState(int axis, const AxisState& s);
+  void clearStateRefused(size_t axis, const std::string& why);
   void execute(const Command& c);
   void handleCanCommands();
   void handleModbusCommands();
@@ -113,6 +114,9 @@ class Daemon {
   };
   std::vector<AxisLive> live_;
   std::vector<std::uint64_t> last_heartbeat_;
+  // Per axis: its state file (and goniod's copy) were refused at start-up and
+  // no state has been set since; every message carries StateRefused.
+  std::vector<char> state_refused_;
   bool ready_sent_ = false;
   std::int64_t watchdog_usec_ = 0, last_watchdog_ = 0, last_status_ = 0;
 };
@@ -302,6 +306,17 @@ void Daemon::noteMeasurement(bus::Measurement* m) {
   // A camera fault rides on every message of that axis until it clears.
   const CameraState cs = axes_[m->axis]->cameraState();
   if (cs == CameraState::kFailed || cs == CameraState::kEnded) m->status |= bus::kStatusCameraFault;
+  if (state_refused_[m->axis]) {
+    m->status = (m->status | bus::kStatusStateRefused) & ~std::uint16_t{bus::kStatusOk};
+    m->valid = false;
+  }
+}
+
+void Daemon::clearStateRefused(size_t axis, const std::string& why) {
+  if (!state_refused_[axis]) return;
+  state_refused_[axis] = 0;
+  logLine("axis " + axes_[axis]->config().name + ": " + why + "; measuring with tare " +
+          std::to_string(dispatcher_.state(static_cast<int>(axis)).tare_deg) + " deg");
 }
 
 void Daemon::tick() {
@@ -383,6 +398,7 @@ std::string Daemon::statusText() const {
     else
       o << "no angle (status 0x" << std::hex << l.last.status << std::dec << ")";
     if (l.mismatch_alarm) o << ", ALARM: calibration no longer fits (camera moved?)";
+    if (state_refused_[i]) o << ", state file refused (set the tare or reload)";
   }
   return o.str();
 }
@@ -402,24 +418,24 @@ void Daemon::reload() {
     // A state file refused on reload leaves the state in use (as for a
     // calibration): falling back to the defaults would move every angle by
     // the tare while it stays marked ok.
-    if (auto s = store_.load(a.name, a.direction); s)
+    if (auto s = store_.load(a.name, a.direction); s) {
       applyState(static_cast<int>(i), s.value());
-    else
+      clearStateRefused(i, "a valid state file was reloaded");
+    } else
       logLine(s.error() + "; state file refused on reload: the state in use stays (tare " +
               std::to_string(dispatcher_.state(static_cast<int>(i)).tare_deg) + " deg)");
   }
   sd_notify(0, ("READY=1\nSTATUS=" + statusText()).c_str());
 }
 
-// A state file that cannot be trusted is not half-applied: the defaults are.
-AxisState Daemon::loadState(const AxisConfig& a) const {
-  auto s = store_.load(a.name, a.direction);
-  if (s) return s.value();
-  logLine(s.error() + "; state file refused: using tare 0, direction " +
-          std::to_string(a.direction) + ", enabled");
-  AxisState defaults;
-  defaults.direction = a.direction;
-  return defaults;
+// A state file that cannot be trusted is not half-applied: goniod's own last
+// copy is used, or, without one, the axis publishes no angle (StateRefused)
+// until a command or a reload sets a state: a tare of 0 could be wrong.
+AxisState Daemon::loadState(const AxisConfig& a) {
+  const StartState s = store_.loadAtStart(a.name, a.direction);
+  if (!s.note.empty()) logLine("axis " + a.name + ": " + s.note);
+  state_refused_.push_back(!s.trusted);
+  return s.state;
 }
 
 // The state in effect everywhere: dispatcher, runner and Modbus registers.
@@ -440,6 +456,7 @@ void Daemon::execute(const Command& c) {
   if (auto st = store_.save(axes_[static_cast<size_t>(r->axis)]->config().name, r->state); !st)
     logLine(st.error());
   logLine(r->reply);
+  clearStateRefused(static_cast<size_t>(r->axis), "a command set the state");
 }
 
 void Daemon::handleCanCommands() {

@@ -2,9 +2,11 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
+#include <vector>
 
 #include "gonio/io/atomic_file.h"
 
@@ -33,6 +35,21 @@ std::string readKey(const YAML::Node& root, const char* key, const char* expect,
   return {};
 }
 
+constexpr const char* kKeys[] = {"tare_deg", "direction", "enabled"};
+
+// Every key known and given once.
+std::string checkKeys(const YAML::Node& root) {
+  std::vector<std::string> seen;
+  for (const auto& kv : root) {
+    const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+    if (std::find(std::begin(kKeys), std::end(kKeys), k) == std::end(kKeys))
+      return "unknown key '" + k + "' (the keys are tare_deg, direction, enabled)";
+    if (std::find(seen.begin(), seen.end(), k) != seen.end()) return k + ": given twice";
+    seen.push_back(k);
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string formatAxisState(const AxisState& s) {
@@ -56,8 +73,11 @@ io::Result<AxisState> parseAxisState(const std::string& text, const std::string&
                      e.msg + ")"};
   }
   if (!root.IsMap()) return io::Error{what + ": not a mapping of tare_deg, direction, enabled"};
-  std::string why = readKey(
-      root, "tare_deg", "a finite number", [](double v) { return std::isfinite(v); }, &s.tare_deg);
+  std::string why = checkKeys(root);
+  if (why.empty())
+    why = readKey(
+        root, "tare_deg", "a finite number of degrees within +-360",
+        [](double v) { return std::isfinite(v) && std::fabs(v) <= kMaxTareDeg; }, &s.tare_deg);
   if (why.empty())
     why = readKey(
         root, "direction", "1 or -1", [](int v) { return v == 1 || v == -1; }, &s.direction);
@@ -72,8 +92,12 @@ std::string StateStore::path(const std::string& axis) const {
   return (fs::path(dir_) / (axis + ".state.yaml")).string();
 }
 
-io::Result<AxisState> StateStore::load(const std::string& axis, int default_direction) const {
-  const std::string p = path(axis);
+std::string StateStore::backupPath(const std::string& axis) const { return path(axis) + ".bak"; }
+
+namespace {
+
+// One file: missing gives the defaults; otherwise it must parse.
+io::Result<AxisState> loadFile(const std::string& p, int default_direction) {
   std::error_code ec;
   if (!fs::exists(p, ec)) {
     AxisState s;
@@ -85,10 +109,42 @@ io::Result<AxisState> StateStore::load(const std::string& axis, int default_dire
   return parseAxisState(text.value(), p, default_direction);
 }
 
+}  // namespace
+
+StartState StateStore::loadAtStart(const std::string& axis, int default_direction) const {
+  StartState r;
+  auto s = load(axis, default_direction);
+  if (s) {
+    r.state = s.value();
+    return r;
+  }
+  r.note = s.error() + "; state file refused";
+  std::error_code ec;
+  if (fs::exists(backupPath(axis), ec)) {
+    auto b = loadFile(backupPath(axis), default_direction);
+    if (b) {
+      r.state = b.value();
+      r.note += ": using goniod's last copy " + backupPath(axis);
+      return r;
+    }
+    r.note += "; its backup too: " + b.error();
+  }
+  r.state.direction = default_direction;
+  r.trusted = false;
+  r.note += "; no angle until a command or a reload (SIGHUP) sets a valid state";
+  return r;
+}
+
+io::Result<AxisState> StateStore::load(const std::string& axis, int default_direction) const {
+  return loadFile(path(axis), default_direction);
+}
+
 io::Status StateStore::save(const std::string& axis, const AxisState& s) const {
   std::error_code ec;
   fs::create_directories(dir_, ec);
-  return io::writeFileAtomically(path(axis), formatAxisState(s));
+  const std::string text = formatAxisState(s);
+  if (auto st = io::writeFileAtomically(path(axis), text); !st) return st;
+  return io::writeFileAtomically(backupPath(axis), text);
 }
 
 }  // namespace gonio::daemon

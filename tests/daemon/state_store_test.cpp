@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <vector>
 
 #include "temp_dir.h"
 
@@ -25,10 +27,12 @@ TEST(StateStore, SavedStateReadsBackExactly) {
   auto back = store.load("rudder", 1);
   ASSERT_TRUE(back.ok()) << back.error();
   EXPECT_EQ(back.value(), s);
-  // The atomic write leaves only the state file behind.
-  int files = 0;
-  for (const auto& e : fs::directory_iterator(dir / "state")) files += e.is_regular_file();
-  EXPECT_EQ(files, 1);
+  // The atomic writes leave the state file and goniod's copy, nothing else.
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir / "state"))
+    files.push_back(e.path().filename().string());
+  std::sort(files.begin(), files.end());
+  EXPECT_EQ(files, (std::vector<std::string>{"rudder.state.yaml", "rudder.state.yaml.bak"}));
 }
 
 TEST(StateStore, SurvivesARestartAndTheLastSaveWins) {
@@ -81,6 +85,12 @@ TEST(StateStore, CorruptFileIsRefusedNamingFileKeyAndValue) {
       {"tare_deg: 1\ndirection: 2\n", {"direction", "'2'", "1 or -1"}},
       {"enabled: maybe\n", {"enabled", "'maybe'"}},
       {"just words\n", {"not a mapping"}},
+      // as strict as a Modbus write of the tare offset (|value| <= 360)
+      {"tare_deg: 1e20\n", {"tare_deg", "'1e20'", "360"}},
+      {"tare_deg: -360.5\n", {"tare_deg", "'-360.5'"}},
+      // a misspelt key must not silently mean tare 0
+      {"tare: 5\n", {"unknown key 'tare'"}},
+      {"tare_deg: 5\ntare_deg: 6\n", {"tare_deg", "twice"}},
       {"", {"not a mapping"}},
   };
   for (const Case& c : cases) {
@@ -116,4 +126,52 @@ TEST(StateStore, FormattedTextParsesBackForManyValues) {
       EXPECT_EQ(back->enabled, s.enabled);
     }
   }
+}
+
+TEST(StateStore, TheLimitsThemselvesAreAccepted) {
+  for (const char* text : {"tare_deg: 360\n", "tare_deg: -360\n", "tare_deg: 0\n"}) {
+    auto s = parseAxisState(text, "t", 1);
+    EXPECT_TRUE(s.ok()) << text << ": " << s.error();
+  }
+}
+
+TEST(StateStore, StartUpFallsBackToGoniodsOwnCopyOfARefusedFile) {
+  TempDir dir;
+  const StateStore store(dir.str());
+  AxisState s;
+  s.tare_deg = 7.25;
+  s.direction = -1;
+  ASSERT_TRUE(store.save("rudder", s).ok());
+  writeText(store.path("rudder"), "tare_deg: 7.25\ndirection: 5\n");  // edited behind goniod
+  const auto start = store.loadAtStart("rudder", 1);
+  EXPECT_TRUE(start.trusted);
+  EXPECT_EQ(start.state, s);
+  EXPECT_NE(start.note.find("direction"), std::string::npos) << start.note;
+  EXPECT_NE(start.note.find(store.backupPath("rudder")), std::string::npos) << start.note;
+  // On reload only the state file counts: it is refused, not replaced by the copy.
+  EXPECT_FALSE(store.load("rudder", 1).ok());
+}
+
+TEST(StateStore, StartUpWithNothingToTrustIsMarkedUntrusted) {
+  TempDir dir;
+  const StateStore store(dir.str());
+  for (bool with_bad_backup : {false, true}) {
+    writeText(store.path("rudder"), "tare_deg: 1e20\n");
+    if (with_bad_backup) writeText(store.backupPath("rudder"), "enabled: maybe\n");
+    const auto start = store.loadAtStart("rudder", -1);
+    EXPECT_FALSE(start.trusted) << "backup " << with_bad_backup;
+    EXPECT_EQ(start.state.tare_deg, 0.0);
+    EXPECT_EQ(start.state.direction, -1);
+    EXPECT_NE(start.note.find("tare_deg"), std::string::npos) << start.note;
+    EXPECT_NE(start.note.find("no angle until"), std::string::npos) << start.note;
+    if (with_bad_backup) EXPECT_NE(start.note.find("enabled"), std::string::npos) << start.note;
+  }
+}
+
+TEST(StateStore, StartUpWithoutAnyFileIsTrustedDefaults) {
+  TempDir dir;
+  const auto start = StateStore(dir.str()).loadAtStart("rudder", -1);
+  EXPECT_TRUE(start.trusted);
+  EXPECT_TRUE(start.note.empty()) << start.note;
+  EXPECT_EQ(start.state.direction, -1);
 }

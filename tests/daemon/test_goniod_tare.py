@@ -1,7 +1,9 @@
 """Tare and direction over Modbus holding registers: applied on top of the
 calibration, written to the state directory, and still in force after a
 restart of goniod; a state file corrupted behind goniod's back is refused on
-SIGHUP and the state in use stays."""
+SIGHUP and the state in use stays; at start-up goniod falls back to its own
+copy of the last state it wrote, and with no copy to trust it publishes no
+angle (StateRefused) until a command sets the state."""
 import os
 import signal
 import sys
@@ -65,6 +67,42 @@ def reload_with_corrupt_state(g, c, state):
     return a
 
 
+def restart_with_refused_state(tmp, port, state):
+    """The state file is corrupt at start-up: goniod's copy (.bak) is used; with
+    the copy corrupt too, no angle is ok (status bit 9) until a tare write."""
+    g, c = start(tmp, port)
+    try:
+        a6 = settle(c)
+        if abs(a6 + 5.0) > 0.02:
+            fail(f"with a corrupt state file and a good copy the angle is {a6}, expected -5")
+        if "using goniod's last copy" not in g.log():
+            fail("the fallback to the copy is not logged; stderr:\n" + g.log())
+    finally:
+        c.close()
+        g.stop()
+    with open(state + ".bak", "w") as f:
+        f.write("tare_deg: 1e20\n")
+    g, c = start(tmp, port)
+    try:
+        end = time.time() + 1.0
+        while time.time() < end:
+            r = c.read_input_registers(0, count=20, device_id=1).registers
+            if r[19] or r[8] & 0x0001 or not r[8] & 0x0200:
+                fail(f"with nothing to trust: valid {r[19]}, status 0x{r[8]:04x} (want 0x0200 set, no ok)")
+            time.sleep(0.05)
+        if "no angle until a command or a reload" not in g.log():
+            fail("the refused state is not logged; stderr:\n" + g.log())
+        c.write_registers(34, c.convert_to_registers(2.5, c.DATATYPE.FLOAT32, word_order="big"), device_id=1)
+        time.sleep(0.5)
+        a7 = settle(c)  # direction from the config (+1): 7.5 - 2.5
+        if abs(a7 - 5.0) > 0.02:
+            fail(f"after a tare write the angle is {a7}, expected +5")
+        return a6, a7
+    finally:
+        c.close()
+        g.stop()
+
+
 def main():
     tmp = tempfile.mkdtemp(prefix="goniod-tare-")
     port = free_port()
@@ -103,11 +141,15 @@ def main():
         if abs(a4 + 5.0) > 0.02:
             fail(f"after restart the angle is {a4}, expected -5 (tare and direction kept)")
         a5 = reload_with_corrupt_state(g, c, os.path.join(tmp, "state", "rudder.state.yaml"))
-        print(f"ok: tare {a1:+.4f}, direction {a2:+.4f}, offset {a3:+.4f}, after restart {a4:+.4f}, "
-              f"after a refused reload {a5:+.4f} deg")
     finally:
         c.close()
         g.stop()
+    try:
+        a6, a7 = restart_with_refused_state(tmp, port, os.path.join(tmp, "state", "rudder.state.yaml"))
+        print(f"ok: tare {a1:+.4f}, direction {a2:+.4f}, offset {a3:+.4f}, after restart {a4:+.4f}, "
+              f"after a refused reload {a5:+.4f}, from the copy {a6:+.4f}, "
+              f"after a tare with nothing trusted {a7:+.4f} deg")
+    finally:
         g.cleanup()
 
 

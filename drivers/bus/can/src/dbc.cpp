@@ -40,7 +40,10 @@ constexpr Signal kAngleSignals[] = {
      "The calibration no longer fits the images (camera moved, zoomed or rolled since "
      "calibration): raised after a configured number of consecutive frames whose residuals "
      "it cannot explain. Recalibrate the axis."},
-    {"StatusReserved", 41, 7, false, "1", "0", "127", "", "Status bits 9..15, reserved (0)."},
+    {"StateRefused", 41, 1, false, "1", "0", "1", "",
+     "The axis's stored tare/direction/enable was refused at start-up and no earlier good copy "
+     "exists: no angle until a command or a reload sets a valid one."},
+    {"StatusReserved", 42, 6, false, "1", "0", "63", "", "Status bits 10..15, reserved (0)."},
     {"Counter", 48, 8, false, "1", "0", "255", "",
      "Publish counter mod 256, equal in every frame of one publish."},
     {"Points", 56, 8, false, "1", "0", "255", "", "Target corners used, saturates at 255."},

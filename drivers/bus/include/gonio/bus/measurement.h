@@ -25,12 +25,17 @@ enum StatusBit : std::uint16_t {
   // since calibration. An alarm goniod raises after a configurable number of
   // consecutive frames whose residuals the calibration cannot explain.
   kStatusCalibrationMismatch = 1u << 8,
+  // The axis's stored state (tare, direction, enable) was refused at start-up
+  // and goniod had no earlier good copy: no angle until a command or a
+  // reload (SIGHUP) sets a state it can trust (a tare of 0 could be wrong).
+  kStatusStateRefused = 1u << 9,
 };
 
 // Every bit that makes the angle untrustworthy: Ok never goes out with one.
 inline constexpr std::uint16_t kStatusFaultBits =
     kStatusNoTarget | kStatusIneligible | kStatusCalibrationMissing | kStatusCameraFault |
-    kStatusStale | kStatusUncertain | kStatusDisabled | kStatusCalibrationMismatch;
+    kStatusStale | kStatusUncertain | kStatusDisabled | kStatusCalibrationMismatch |
+    kStatusStateRefused;
 
 struct Measurement {
   int axis = 0;                        // index of the axis in the config (0-based)

@@ -12,7 +12,9 @@
 //                             Stale, Uncertain, Disabled (measurement.h StatusBit 0..7)
 //    bit  40      CalibrationMismatch  status bit 8: the calibration no longer fits the
 //                             images (camera moved, zoomed or rolled since calibration)
-//    bits 41..47  StatusReserved  status bits 9..15 (reserved, 0)
+//    bit  41      StateRefused  status bit 9: the stored tare/direction/enable was refused at
+//                             start-up and no earlier good copy exists
+//    bits 42..47  StatusReserved  status bits 10..15 (reserved, 0)
 //    bits 48..55  Counter     uint8   Measurement::counter mod 256 (same in all frames of one
 //                                     publish)
 //    bits 56..63  Points      uint8   corners used, saturates at 255
