@@ -11,7 +11,10 @@
 # unless noted. Unknown keys are errors.
 
 # Tare (zero offset) and direction per axis, written by goniod, kept across
-# restarts. Packaged installs use /var/lib/goniod.
+# restarts: <axis>.state.yaml and goniod's copy <axis>.state.yaml.bak. A state
+# file goniod cannot trust at start-up falls back to the copy; with no good
+# copy the axis publishes no angle (StateRefused) until a command or a reload
+# sets a state. Packaged installs use /var/lib/goniod.
 state_dir: state
 
 # No fresh measurement of an axis for this long: every output says "stale".
