@@ -540,7 +540,8 @@ int goniodMain(int argc, char** argv) {
       std::printf(
           "goniod: the gonio measurement daemon\n"
           "usage: goniod [--config FILE]      run (default /etc/goniod/goniod.yaml)\n"
-          "       goniod --check-config FILE  validate FILE and its calibrations, then exit\n"
+          "       goniod --check-config FILE  validate FILE, its calibrations and what a start\n"
+          "                                   needs (folders, devices), then exit\n"
           "Signals: SIGHUP reloads calibrations and state; SIGTERM/SIGINT stop.\n");
       return 0;
     } else {
@@ -551,6 +552,11 @@ int goniodMain(int argc, char** argv) {
   auto cfg = loadConfig(config);
   if (!cfg) {
     std::fprintf(stderr, "goniod: %s\n", cfg.error().c_str());
+    return 1;
+  }
+  if (const auto p = cfg->startProblems(); !p.empty()) {
+    std::fprintf(stderr, "goniod: %s: %s%s\n", cfg->path.c_str(), p.front().c_str(),
+                 p.size() > 1 ? (" (and " + std::to_string(p.size() - 1) + " more)").c_str() : "");
     return 1;
   }
   if (check_only) {

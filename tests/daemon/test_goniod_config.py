@@ -60,7 +60,44 @@ def main():
     check(tmp, good.replace("calibration: " + SCENE, "calibration: " + big), "1280x960", "640x480")
     # the daemon itself does not start on a bad config
     check(tmp, good + "bogus_key: 1\n", "bogus_key", run=True)
+    check_machine(tmp, good)
     print("ok: bad configs and calibrations are refused with one line naming file, key and problem")
+
+
+def check_machine(tmp, good):
+    """What a start needs of the machine: --check-config refuses what a start
+    would fail on (folders, the CAN interface, the serial device), and the
+    daemon refuses it the same way before starting."""
+    missing = os.path.join(tmp, "no-such-folder")
+    a_file = os.path.join(tmp, "a-file")
+    with open(a_file, "w") as f:
+        f.write("not a folder\n")
+    session = f"session_log: {tmp}/session.csv"
+    check(tmp, good.replace(session, f"session_log: {missing}/session.csv"), "session_log",
+          "does not exist")
+    check(tmp, good.replace(session, f"session_log: {tmp}"), "session_log", "is a folder")
+    check(tmp, good.replace(f"state_dir: {tmp}/state", f"state_dir: {a_file}"), "state_dir",
+          "is not a folder")
+    check(tmp, good.replace(f"state_dir: {tmp}/state", f"state_dir: {a_file}/state"), "state_dir",
+          "cannot be created")
+    check(tmp, good.replace(f"log_path: {tmp}/can.log", f"log_path: {missing}/can.log"),
+          "outputs.can.log_path", "does not exist")
+    can = good.replace("transport: log", "transport: socketcan\n    interface: gonio-nocan")
+    check(tmp, can, "outputs.can.interface", "no network interface 'gonio-nocan'")
+    rtu = good.replace("transport: tcp", f"transport: rtu\n    rtu_device: {tmp}/ttyNONE")
+    check(tmp, rtu, "outputs.modbus.rtu_device", "ttyNONE")
+    check(tmp, good.replace("transport: tcp", f"transport: rtu\n    rtu_device: {a_file}"),
+          "outputs.modbus.rtu_device", "not a serial device")
+    # a state_dir that does not exist yet but can be created is fine: goniod creates it
+    fresh = good.replace(f"state_dir: {tmp}/state", f"state_dir: {tmp}/new/state/dir")
+    path = os.path.join(tmp, "fresh.yaml")
+    with open(path, "w") as f:
+        f.write(fresh)
+    p = subprocess.run([GONIOD, "--check-config", path], capture_output=True, text=True, timeout=30)
+    if p.returncode != 0:
+        fail(f"a creatable state_dir was refused: {p.stderr}")
+    check(tmp, good.replace(session, f"session_log: {missing}/session.csv"), "session_log",
+          run=True)
 
 
 if __name__ == "__main__":

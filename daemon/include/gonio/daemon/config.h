@@ -73,6 +73,11 @@ struct DaemonConfig {
   // The first problem of every section (each axis, outputs.can, ...) in the
   // order of the file: validate() gives the first of them.
   std::vector<std::string> problems() const;
+  // What a start needs of this machine (config_preflight.cpp): state_dir a
+  // writable folder or creatable, the session log and the CAN log writable,
+  // the CAN interface and the Modbus serial device present. Checked by
+  // `--check-config` and before a start, so a config that passes starts.
+  std::vector<std::string> startProblems() const;
 };
 
 io::Result<DaemonConfig> loadConfig(const std::string& path);
