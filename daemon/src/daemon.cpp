@@ -84,9 +84,11 @@ class Daemon {
   AxisState loadState(const AxisConfig& a);
   void applyState(int axis, const AxisState& s);
   void clearStateRefused(size_t axis, const std::string& why);
-  void execute(const Command& c);
+  void execute(const std::vector<Command>& batch);
+  std::vector<Command> takeModbusCommands();
   void handleCanCommands();
   void handleModbusCommands();
+  void shutdown();
   std::string statusText() const;
 
   const DaemonConfig& cfg_;
@@ -446,33 +448,53 @@ void Daemon::applyState(int axis, const AxisState& s) {
   if (modbus_) modbus_->setAxisSettings(axis, {s.tare_deg, s.direction, s.enabled});
 }
 
-void Daemon::execute(const Command& c) {
-  auto r = dispatcher_.dispatch(c);
-  if (!r) {
-    logLine(r.error());
-    return;
+// Applies a batch of commands in order, then persists and logs each axis
+// they changed once: a client writing as fast as it can costs one state
+// file write and one log line per axis and wake-up, not one per command.
+void Daemon::execute(const std::vector<Command>& batch) {
+  std::vector<std::string> replies(axes_.size());
+  std::vector<int> count(axes_.size(), 0);
+  for (const Command& c : batch) {
+    auto r = dispatcher_.dispatch(c);
+    if (!r) {
+      logLine(r.error());
+      continue;
+    }
+    applyState(r->axis, r->state);
+    replies[static_cast<size_t>(r->axis)] = r->reply;
+    ++count[static_cast<size_t>(r->axis)];
   }
-  applyState(r->axis, r->state);
-  if (auto st = store_.save(axes_[static_cast<size_t>(r->axis)]->config().name, r->state); !st)
-    logLine(st.error());
-  logLine(r->reply);
-  clearStateRefused(static_cast<size_t>(r->axis), "a command set the state");
+  for (size_t i = 0; i < axes_.size(); ++i) {
+    if (count[i] == 0) continue;
+    if (auto st = store_.save(axes_[i]->config().name, dispatcher_.state(static_cast<int>(i))); !st)
+      logLine(st.error());
+    logLine(replies[i] + (count[i] > 1 ? " (" + std::to_string(count[i]) + " commands)" : ""));
+    clearStateRefused(i, "a command set the state");
+  }
 }
 
 void Daemon::handleCanCommands() {
+  std::vector<Command> batch;
   for (int k = 0; k < 64 && can_; ++k) {  // bounded per wake-up
     auto rx = can_->receive();
     if (!rx) break;
     if (auto frame = encoder_->decodeCommand(rx->frame))
-      if (auto cmd = commandFromCan(*frame)) execute(*cmd);
+      if (auto cmd = commandFromCan(*frame)) batch.push_back(*cmd);
   }
+  execute(batch);
+}
+
+std::vector<Command> Daemon::takeModbusCommands() {
+  std::vector<Command> batch;
+  for (const auto& c : modbus_->takeCommands())
+    if (auto cmd = commandFromModbus(c)) batch.push_back(*cmd);
+  return batch;
 }
 
 void Daemon::handleModbusCommands() {
   std::uint64_t n;
   (void)!read(modbus_->commandFd(), &n, sizeof n);
-  for (const auto& c : modbus_->takeCommands())
-    if (auto cmd = commandFromModbus(c)) execute(*cmd);
+  execute(takeModbusCommands());
 }
 
 int Daemon::run() {
@@ -510,13 +532,24 @@ int Daemon::run() {
         handleModbusCommands();
     }
   }
+  shutdown();
+  return 0;
+}
+
+// Every command a client was told was accepted is applied and persisted
+// before goniod exits: the Modbus server stops taking requests first, then
+// its queue and the CAN frames already received are executed.
+void Daemon::shutdown() {
   sd_notify(0, "STOPPING=1");
+  if (modbus_) {
+    modbus_->stop();
+    execute(takeModbusCommands());
+  }
+  if (can_) handleCanCommands();
   for (auto& a : axes_) a->stop();
   drain();
-  if (modbus_) modbus_->stop();
   session_.reset();
   logLine("stopped");
-  return 0;
 }
 
 }  // namespace
