@@ -145,7 +145,7 @@ std::optional<Failure> cmdIntrinsics(const IntrinsicsArgs& a, Console& console) 
   } else if (!a.src.points.empty()) {
     return usage("--image-size WxH is needed with --points (the points file has no image size)");
   }
-  if (auto f = checkOutput(a.out)) return f;
+  if (auto f = checkOutput(a.out, {a.target, a.src.images, a.src.points})) return f;
   auto target = readTargetFile(a.target);
   if (!target) return input(target.error());
   auto in = loadLabeledViews(target.value(), a.src, a.strict, false, console);
@@ -292,7 +292,7 @@ std::optional<Failure> cmdAxis(const AxisArgs& a, Console& console) {
   vision::AxisCalibrationOptions opts;
   int w = 0, h = 0;
   if (auto f = axisOptions(a, &opts, &w, &h)) return f;
-  if (auto f = checkOutput(a.out)) return f;
+  if (auto f = checkOutput(a.out, {a.target, a.intrinsics, a.src.images, a.src.points})) return f;
   auto target = readTargetFile(a.target);
   if (!target) return input(target.error());
   if (auto f = loadGivenIntrinsics(a, &opts, &w, &h)) return f;

@@ -200,7 +200,7 @@ std::optional<Failure> cmdMeasure(const MeasureArgs& a, Console& console) {
   fo.tracker.detector = a.det;
   fo.tracking = false;
   if (const std::string why = fo.validate(); !why.empty()) return usage(why);
-  if (auto f = checkOutput(a.out)) return f;
+  if (auto f = checkOutput(a.out, {a.calibration, a.src.images, a.src.points})) return f;
   auto cal = readAxisCalibrationFile(a.calibration);
   if (!cal) return input(cal.error());
   std::vector<AngleRow> rows;

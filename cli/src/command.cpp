@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "gonio/io/atomic_file.h"
+
 namespace gonio::cli {
 
 namespace fs = std::filesystem;
@@ -55,13 +57,9 @@ std::optional<Failure> checkSource(const FrameSource& s) {
   return std::nullopt;
 }
 
-std::optional<Failure> checkOutput(const std::string& out) {
-  fs::path dir = fs::path(out).parent_path();
-  if (dir.empty()) dir = ".";
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    return input(out + ": cannot write: directory " + dir.string() + " does not exist");
-  if (fs::is_directory(out, ec)) return input(out + ": cannot write: is a directory");
+std::optional<Failure> checkOutput(const std::string& out, const std::vector<std::string>& inputs) {
+  if (out.empty()) return usage("--out: names no file (an empty path)");
+  if (auto st = io::checkOutputPath(out, inputs); !st) return input("--out " + st.error());
   return std::nullopt;
 }
 

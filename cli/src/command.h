@@ -55,8 +55,9 @@ struct FrameSource {
 };
 
 std::optional<Failure> checkSource(const FrameSource& s);
-// The output's folder must exist before any long work starts.
-std::optional<Failure> checkOutput(const std::string& out);
+// Before any long work: the output's folder exists and is writable, and the
+// output is none of `inputs` (links followed), so no input is overwritten.
+std::optional<Failure> checkOutput(const std::string& out, const std::vector<std::string>& inputs);
 std::optional<Failure> parseSize(const std::string& s, int* w, int* h);
 std::optional<Failure> parseLoss(const std::string& name, double scale,
                                  vision::RobustLossOptions* loss);

@@ -16,9 +16,62 @@ namespace fs = std::filesystem;
 
 namespace {
 std::string errnoText() { return std::strerror(errno); }
+
+Status writeAll(int fd, const std::string& contents) {
+  const char* p = contents.data();
+  size_t left = contents.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return Error{errnoText()};
+    }
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+  return okStatus();
+}
+
+// A FIFO, a terminal, /dev/stdout: written in place (replacing it would
+// turn a device into a file); nothing to make atomic.
+Status writeInPlace(const std::string& path, const std::string& contents) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) return Error{path + ": cannot write: " + errnoText()};
+  Status st = writeAll(fd, contents);
+  ::close(fd);
+  if (!st) return Error{path + ": cannot write: " + st.error()};
+  return okStatus();
+}
+
+Status replaceAtomically(const std::string& path, const std::string& contents);
 }  // namespace
 
+Result<std::string> resolveOutputPath(const std::string& path) {
+  if (path.empty()) return Error{"no output file named (an empty path)"};
+  fs::path p(path);
+  for (int hops = 0; hops < 40; ++hops) {
+    std::error_code ec;
+    if (!fs::is_symlink(p, ec)) return p.string();
+    const fs::path link = fs::read_symlink(p, ec);
+    if (ec) return Error{path + ": cannot read the link " + p.string() + ": " + ec.message()};
+    p = link.is_absolute() ? link : p.parent_path() / link;
+  }
+  return Error{path + ": too many levels of symbolic links"};
+}
+
 Status writeFileAtomically(const std::string& path, const std::string& contents) {
+  auto resolved = resolveOutputPath(path);
+  if (!resolved) return Error{resolved.error()};
+  std::error_code ec;
+  const auto kind = fs::status(resolved.value(), ec).type();
+  if (kind != fs::file_type::not_found && kind != fs::file_type::regular &&
+      kind != fs::file_type::directory && kind != fs::file_type::none)
+    return writeInPlace(resolved.value(), contents);
+  return replaceAtomically(resolved.value(), contents);
+}
+
+namespace {
+Status replaceAtomically(const std::string& path, const std::string& contents) {
   const fs::path target(path);
   fs::path dir = target.parent_path();
   if (dir.empty()) dir = ".";
@@ -47,17 +100,7 @@ Status writeFileAtomically(const std::string& path, const std::string& contents)
   ::umask(mask);
   ::fchmod(fd, 0666 & ~mask);
 
-  const char* p = contents.data();
-  size_t left = contents.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return fail(errnoText());
-    }
-    p += n;
-    left -= static_cast<size_t>(n);
-  }
+  if (Status st = writeAll(fd, contents); !st) return fail(st.error());
   if (::fsync(fd) != 0) return fail(errnoText());
   if (::close(fd) != 0) {
     const std::string msg = path + ": cannot write: " + errnoText();
@@ -75,6 +118,38 @@ Status writeFileAtomically(const std::string& path, const std::string& contents)
     ::fsync(dfd);
     ::close(dfd);
   }
+  return okStatus();
+}
+}  // namespace
+
+Status checkOutputPath(const std::string& out, const std::vector<std::string>& inputs) {
+  auto resolved = resolveOutputPath(out);
+  if (!resolved) return Error{resolved.error()};
+  const fs::path target(resolved.value());
+  std::error_code ec;
+  for (const std::string& in : inputs) {
+    if (in.empty()) continue;
+    const bool same = fs::exists(target, ec) && fs::exists(in, ec)
+                          ? fs::equivalent(target, in, ec)
+                          : fs::weakly_canonical(target, ec) == fs::weakly_canonical(in, ec);
+    if (same) return Error{out + ": is also an input (" + in + "); it would be overwritten"};
+  }
+  if (fs::is_directory(target, ec)) return Error{out + ": is a folder, expected a file"};
+  if (fs::exists(target, ec) && !fs::is_regular_file(target, ec)) {
+    if (::access(target.c_str(), W_OK) != 0) return Error{out + ": cannot write: " + errnoText()};
+    return okStatus();
+  }
+  fs::path dir = target.parent_path();
+  if (dir.empty()) dir = ".";
+  if (!fs::is_directory(dir, ec))
+    return Error{out + ": cannot write: folder " + dir.string() + " does not exist"};
+  // A real probe, not access(2): root passes access() on /proc or a
+  // read-only mount, where creating the file still fails.
+  std::string probe = (dir / ".gonio-probe.XXXXXX").string();
+  const int fd = ::mkstemp(probe.data());
+  if (fd < 0) return Error{out + ": cannot write in folder " + dir.string() + ": " + errnoText()};
+  ::close(fd);
+  ::unlink(probe.c_str());
   return okStatus();
 }
 

@@ -5,14 +5,27 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "gonio/io/result.h"
 
 namespace gonio::io {
 
 // On failure nothing is left behind (the temporary file is removed) and the
-// message names `path`.
+// message names `path`. A symbolic link is followed: its target is replaced,
+// the link stays. A path that names something other than a regular file or
+// nothing (a FIFO, a terminal, /dev/stdout) is written in place, never
+// replaced.
 Status writeFileAtomically(const std::string& path, const std::string& contents);
+
+// `path` with its symbolic links followed (the file an output really
+// replaces; dangling links resolve to the missing target).
+Result<std::string> resolveOutputPath(const std::string& path);
+
+// Before any work: refuses an output that is one of `inputs` (after links
+// are followed), a folder, or in a folder that does not exist or is not
+// writable; the message names the output.
+Status checkOutputPath(const std::string& out, const std::vector<std::string>& inputs);
 
 // Input files are read whole; this bounds the memory one may take.
 constexpr unsigned long long kMaxInputFileBytes = 1ull << 30;  // 1 GiB
