@@ -52,15 +52,12 @@ Result<LabeledInput> loadLabeledViews(const vision::Target& target, const FrameS
     for (int i = 0; i < n; ++i) {
       const ImageFile& f = files->at(i);
       console.progress("calibrate: detecting", i + 1, n, fs::path(f.path).filename().string());
-      auto img = loadGreyImage(f.path);
+      // The first image sets the size the others must have (checked from their headers).
+      auto img = loadGreyImage(f.path, src.limits(in.width, in.height, "the images before it"));
       if (!img) return Error{img.error()};
       if (in.width == 0) {
         in.width = img->cols;
         in.height = img->rows;
-      } else if (img->cols != in.width || img->rows != in.height) {
-        return Error{f.path + ": image is " + std::to_string(img->cols) + "x" +
-                     std::to_string(img->rows) + ", the others " + std::to_string(in.width) + "x" +
-                     std::to_string(in.height)};
       }
       std::string why;
       auto board = vision::detectBoardLabeled(img.value(), target, &why);

@@ -56,13 +56,10 @@ struct FrameOutcome {
 
 FrameOutcome measureFrame(const MeasureArgs& a, const CalibrationFile& cal,
                           vision::FrameMeasurer& fm, const ImageFile& f) {
-  auto img = loadGreyImage(f.path);
+  // A wrong size is refused from the header, before decoding.
+  auto img = loadGreyImage(f.path, a.src.limits(cal.camera.width, cal.camera.height,
+                                                "the calibration " + a.calibration));
   if (!img) return {std::nullopt, input(img.error())};
-  if (img->cols != cal.camera.width || img->rows != cal.camera.height)
-    return {std::nullopt,
-            input(f.path + ": image is " + std::to_string(img->cols) + "x" +
-                  std::to_string(img->rows) + ", the calibration " + a.calibration + " is for " +
-                  std::to_string(cal.camera.width) + "x" + std::to_string(cal.camera.height))};
   return {angleRowFromResult(f.frame, fm.measure(img.value()).result), std::nullopt};
 }
 

@@ -90,6 +90,11 @@ void addSource(CLI::App* c, FrameSource* src, const char* images_help) {
   auto* i = c->add_option("--images", src->images, images_help);
   auto* p = c->add_option("--points", src->points, "points CSV (frame,u,v,id) instead of images");
   i->excludes(p);
+  c->add_option("--max-image-mpx", src->max_image_mpx,
+                "refuse images above this many megapixels, from their header, before decoding "
+                "(bounds the memory an image may take)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 1000.0));
 }
 
 void addQuiet(CLI::App* c, bool* quiet) {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "gonio/cli/cli.h"
+#include "gonio/io/image_folder.h"
 #include "gonio/vision/robust_loss.h"
 
 #ifndef GONIO_VERSION
@@ -51,6 +52,10 @@ inline Failure input(std::string m) { return {kExitInput, std::move(m)}; }
 struct FrameSource {
   std::string images;
   std::string points;
+  double max_image_mpx = io::kDefaultMaxImagePixels / 1e6;  // --max-image-mpx
+  io::ImageLimits limits(int width = 0, int height = 0, const std::string& size_of = {}) const {
+    return {static_cast<long long>(max_image_mpx * 1e6), width, height, size_of};
+  }
   std::string name() const { return images.empty() ? points : images; }
 };
 
