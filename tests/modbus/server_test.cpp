@@ -329,6 +329,31 @@ TEST(ModbusServer, ConnectionsOverMaxClientsAreClosedAndTheOthersServed) {
   EXPECT_EQ(server.stats().connections_refused, 47u);
 }
 
+// Idle connections filling max_clients cannot lock a poller out: the one
+// silent longest (for at least 1 s) gives its place, the others stay.
+TEST(ModbusServer, ANewClientTakesThePlaceOfTheLongestIdleOne) {
+  auto cfg = tcpConfig();
+  cfg.max_clients = 4;
+  gm::ModbusServer server(cfg);
+  ASSERT_TRUE(server.start()) << server.error();
+  std::vector<int> idle;
+  for (int i = 0; i < 4; ++i) {
+    idle.push_back(rawConnect(server.boundPort()));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the first is the idlest
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  const auto t0 = std::chrono::steady_clock::now();
+  ModbusClient poller(server.boundPort());
+  std::uint16_t r[2];
+  ASSERT_EQ(modbus_read_input_registers(poller.ctx, 0, 2, r), 2) << modbus_strerror(errno);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+  EXPECT_TRUE(closedByServer(idle[0], 300)) << "the longest idle client was not the one closed";
+  for (size_t i = 1; i < idle.size(); ++i) EXPECT_FALSE(closedByServer(idle[i], 50)) << i;
+  EXPECT_EQ(server.stats().clients_evicted, 1u);
+  EXPECT_EQ(server.stats().connections_refused, 0u);
+  for (int fd : idle) ::close(fd);
+}
+
 TEST(ModbusServer, HalfRequestAndIdleClientsAreClosedAfterTheirTimeouts) {
   auto cfg = tcpConfig();
   cfg.request_timeout_ms = 200;

@@ -106,6 +106,8 @@ struct Client {
   bool dead = false;
 };
 
+constexpr std::int64_t kEvictIdleNs = 1'000'000'000;  // 1 s silent: may give its place
+
 constexpr int kBaudRates[] = {1200,  2400,   4800,   9600,   19200, 38400,
                               57600, 115200, 230400, 460800, 921600};
 constexpr int kTcpBacklog = 64;
@@ -295,11 +297,28 @@ struct ModbusServer::Impl {
     return true;
   }
 
+  // At max_clients, the client silent longest gives its place to a new
+  // one, if it has been silent for kEvictIdleNs: idle connections cannot
+  // lock a poller out (they would only be closed at idle_timeout_ms).
+  bool evictLongestIdle(std::vector<Client>& clients, std::int64_t now) {
+    Client* idlest = nullptr;
+    for (Client& c : clients)
+      if (!c.dead && c.partial_since_ns == 0 &&
+          (idlest == nullptr || c.last_request_ns < idlest->last_request_ns))
+        idlest = &c;
+    if (idlest == nullptr || now - idlest->last_request_ns < kEvictIdleNs) return false;
+    idlest->dead = true;
+    stat([](ModbusServerStats& s) { ++s.clients_evicted; });
+    return true;
+  }
+
   void acceptAll(std::vector<Client>& clients, std::int64_t now) {
     for (int i = 0; i < kTcpBacklog; ++i) {
       const int fd = ::accept4(listen_fd, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
       if (fd < 0) return;  // EAGAIN, or an aborted connection
-      if (static_cast<int>(clients.size()) >= config.max_clients) {
+      const auto live =
+          std::count_if(clients.begin(), clients.end(), [](const Client& c) { return !c.dead; });
+      if (live >= config.max_clients && !evictLongestIdle(clients, now)) {
         ::close(fd);
         stat([](ModbusServerStats& s) { ++s.connections_refused; });
         continue;

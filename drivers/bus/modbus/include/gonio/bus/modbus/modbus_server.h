@@ -10,13 +10,13 @@
 // registers are computed at read time.
 //
 // TCP: one poll() over the listening socket and every client, all
-// non-blocking; at most max_clients at once (further connections are accepted
-// and closed at once, counted); a client that sends a malformed MBAP header,
-// leaves a request half sent longer than request_timeout_ms, stays silent
-// longer than idle_timeout_ms, or does not read its answers (its socket
-// buffer fills) is disconnected. Malformed PDUs get Modbus exceptions.
-// RTU: libmodbus frames the requests on the serial device; a lost device is
-// reopened every second.
+// non-blocking; at most max_clients at once (a further connection takes the
+// place of the client silent longest if that one has been silent for 1 s;
+// otherwise it is accepted and closed at once, counted); a client that sends a malformed MBAP
+// header, leaves a request half sent longer than request_timeout_ms, stays silent longer than
+// idle_timeout_ms, or does not read its answers (its socket buffer fills) is disconnected.
+// Malformed PDUs get Modbus exceptions. RTU: libmodbus frames the requests on the serial device; a
+// lost device is reopened every second.
 #pragma once
 
 #include <cstdint>
@@ -61,7 +61,8 @@ struct ModbusServerConfig {
 
 struct ModbusServerStats {
   std::uint64_t connections_accepted = 0;
-  std::uint64_t connections_refused = 0;  // over max_clients
+  std::uint64_t connections_refused = 0;  // over max_clients, every client active
+  std::uint64_t clients_evicted = 0;      // closed for a new client (silent >= 1 s, the longest)
   std::uint64_t clients_dropped = 0;      // malformed header, half request, unread answers
   std::uint64_t clients_idle_closed = 0;
   std::uint64_t requests = 0;  // answered (normally or with an exception)
