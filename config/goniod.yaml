@@ -30,7 +30,7 @@ axes:
     mismatch_alarm_frames: 5                      # consecutive frames the calibration no longer fits
                                                   # (camera moved) -> CalibrationMismatch alarm bit
     camera:
-      backend: synthetic                          # folder | video | synthetic | aravis
+      backend: synthetic                          # folder | video | synthetic | aravis | v4l2
       fps: 15
       buffer_frames: 2
       synthetic:
@@ -57,6 +57,21 @@ axes:
       #     frame_rate: 0                         # > 0: set (free running)
       #     buffers: 8                            # stream buffer pool depth (1 to 64)
       #     lost_after_ms: 3000                   # no frame this long: camera fault, then reopen
+      #     reopen_every_ms: 1000                 # reopen attempts at most this often
+      # v4l2 backend (USB/UVC and CSI cameras through the kernel's V4L2; `gonio cameras` lists them):
+      #   backend: v4l2
+      #   v4l2:
+      #     device: /dev/video0                   # the capture node
+      #     pixel_format: ""                      # GREY | Y10 | Y12 | Y16 (reduced to 8 bit) | YUYV
+      #                                           # (its Y) | MJPG (decoded to grey); "": the first
+      #                                           # of these the camera offers
+      #     width: 0                              # both 0: the camera's current size; else exactly
+      #     height: 0                             # this size (one it cannot give is an error)
+      #     frame_rate: 0                         # > 0: set (VIDIOC_S_PARM); else the camera's own
+      #     exposure_us: 0                        # > 0: set, in the camera's 100 us steps, auto off
+      #     gain: -1                              # >= 0: set (the camera's units), auto gain off
+      #     buffers: 4                            # mmap buffers asked of the driver (2 to 64)
+      #     lost_after_ms: 3000                   # no frame this long, or unplugged: camera fault
       #     reopen_every_ms: 1000                 # reopen attempts at most this often
     estimator:
       max_sigma_deg: 0.05                         # refuse answers less sure than this

@@ -6,7 +6,8 @@ set -eu
 PACKAGES="cmake ninja-build g++ pkg-config libopencv-dev libceres-dev libeigen3-dev \
 libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev \
 libmodbus-dev libsystemd-dev can-utils mbpoll socat iproute2 python3 python3-pip clang-format \
-libaravis-dev libusb-1.0-0-dev aravis-tools-cli"
+libaravis-dev libusb-1.0-0-dev aravis-tools-cli \
+make gcc-12 libelf1 v4l-utils"
 # Test peers from PyPI (decode CAN logs with the shipped DBC, poll the Modbus server).
 PY_PACKAGES="cantools pymodbus pyserial"
 
@@ -25,14 +26,17 @@ install_python() {
     python3 -m pip install --quiet --break-system-packages $PY_PACKAGES
 }
 
-# The SocketCAN (and later V4L2) tests run in the project's QEMU VM on
-# Debian's kernel (tests/vm/run-in-vm.sh). Its setup installs qemu-system-x86
-# and caches the kernel and an initramfs in /var/tmp/gonio-vm (about 440 MB,
-# 75 MB downloaded, once; later runs only check). Without it those tests skip,
-# saying why.
+# The SocketCAN and V4L2 tests run in the project's QEMU VM on Debian's kernel
+# (tests/vm/run-in-vm.sh). Its setup installs qemu-system-x86, caches the
+# kernel and an initramfs in /var/tmp/gonio-vm (about 440 MB, 75 MB downloaded,
+# once; later runs only check) and builds the modules Debian does not ship
+# (tests/vm/modules/*.sh: make, gcc-12 and libelf1 above build them). Without
+# it those tests skip, saying why.
 setup_vm() {
   vm="$(dirname "$0")/../tests/vm/run-in-vm.sh"
-  "$vm" --check >/dev/null 2>&1 && return 0
+  extra=$(for f in "$(dirname "$0")"/../tests/vm/modules/*.sh; do [ -f "$f" ] && basename "$f" .sh; done)
+  # shellcheck disable=SC2086
+  "$vm" --check $extra >/dev/null 2>&1 && return 0
   echo "install-deps: setting up the test VM (qemu, Debian kernel; once)"
   as_root=""
   [ "$(id -u)" -eq 0 ] || as_root="sudo"

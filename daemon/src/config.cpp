@@ -148,7 +148,18 @@ void readAravis(Section a, camera::AravisConfig* ac) {
   a.get("reopen_every_ms", &ac->reopen_every_ms);
 }
 
-void readV4l2(Section v, camera::V4l2Config* vc) { v.get("device", &vc->device); }
+void readV4l2(Section v, camera::V4l2Config* vc) {
+  v.get("device", &vc->device);
+  v.get("pixel_format", &vc->pixel_format);
+  v.get("width", &vc->width);
+  v.get("height", &vc->height);
+  v.get("frame_rate", &vc->frame_rate);
+  v.get("exposure_us", &vc->exposure_us);
+  v.get("gain", &vc->gain);
+  v.get("buffers", &vc->buffers);
+  v.get("lost_after_ms", &vc->lost_after_ms);
+  v.get("reopen_every_ms", &vc->reopen_every_ms);
+}
 
 void readLibcamera(Section l, camera::LibcameraConfig* lc) { l.get("device", &lc->device); }
 

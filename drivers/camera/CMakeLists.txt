@@ -46,3 +46,26 @@ if(GONIO_HAVE_ARAVIS)
   target_compile_definitions(gonio_camera PRIVATE GONIO_WITH_ARAVIS)
   target_link_libraries(gonio_camera PRIVATE PkgConfig::ARAVIS)
 endif()
+
+# v4l2/: V4L2 capture devices (USB/UVC, CSI) through the kernel's ioctls
+# (linux/videodev2.h; Debian: linux-libc-dev; no libv4l). AUTO builds it when
+# the header is found.
+set(WITH_V4L2 AUTO CACHE STRING "Build the V4L2 camera backend (ON, OFF, AUTO)")
+set_property(CACHE WITH_V4L2 PROPERTY STRINGS ON OFF AUTO)
+set(GONIO_HAVE_V4L2 OFF)
+if(NOT WITH_V4L2 STREQUAL "OFF")
+  include(CheckIncludeFileCXX)
+  check_include_file_cxx(linux/videodev2.h GONIO_VIDEODEV2_H)
+  if(GONIO_VIDEODEV2_H)
+    set(GONIO_HAVE_V4L2 ON)
+  elseif(WITH_V4L2 STREQUAL "ON")
+    message(FATAL_ERROR "WITH_V4L2=ON but linux/videodev2.h is not found (apt install linux-libc-dev)")
+  endif()
+endif()
+set(GONIO_HAVE_V4L2 ${GONIO_HAVE_V4L2} CACHE INTERNAL "the V4L2 backend is built")
+message(STATUS "gonio: V4L2 camera backend: ${GONIO_HAVE_V4L2}")
+if(GONIO_HAVE_V4L2)
+  target_sources(gonio_camera PRIVATE v4l2/v4l2_camera.cpp v4l2/v4l2_discovery.cpp
+    v4l2/v4l2_util.cpp)
+  target_compile_definitions(gonio_camera PRIVATE GONIO_WITH_V4L2)
+endif()

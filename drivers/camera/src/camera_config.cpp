@@ -107,8 +107,23 @@ std::string AravisConfig::validate() const {
 }
 
 std::string V4l2Config::validate() const {
+  static const char* kFormats[] = {"", "GREY", "Y10", "Y12", "Y16", "YUYV", "MJPG"};
   std::vector<std::string> w;
   if (device.empty()) w.push_back("v4l2: device must name a capture node (e.g. /dev/video0)");
+  if (std::find(std::begin(kFormats), std::end(kFormats), pixel_format) == std::end(kFormats))
+    w.push_back("v4l2: pixel_format '" + pixel_format +
+                "' is not one of GREY, Y10, Y12, Y16, YUYV, MJPG (or empty: the first offered)");
+  if (width < 0 || height < 0 || (width > 0) != (height > 0))
+    w.push_back("v4l2: width and height must both be above 0, or both 0 (got " + str(width) + "x" +
+                str(height) + ")");
+  if (!std::isfinite(exposure_us) || !std::isfinite(frame_rate) || frame_rate < 0 ||
+      exposure_us < 0)
+    w.push_back("v4l2: exposure_us and frame_rate must be finite numbers, 0 or more");
+  if (buffers < 2 || buffers > kMaxBufferFrames)
+    w.push_back("v4l2: buffers must be 2 to " + str(kMaxBufferFrames) + " (got " + str(buffers) +
+                ")");
+  if (lost_after_ms < 1 || reopen_every_ms < 1)
+    w.push_back("v4l2: lost_after_ms and reopen_every_ms must be 1 ms or more");
   if (!backendBuilt("v4l2")) w.push_back("v4l2: this build has no V4L2 backend (WITH_V4L2 off)");
   return join(w);
 }

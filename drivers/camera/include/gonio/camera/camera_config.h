@@ -83,10 +83,21 @@ struct AravisConfig {
   std::string validate() const;
 };
 
-// A V4L2 capture device (USB/UVC, CSI); built only WITH_V4L2. The options are
-// filled in by drivers/camera/v4l2 (issue 8).
+// A V4L2 capture device (USB/UVC, CSI); built only WITH_V4L2. Zero / negative
+// values leave the device's own setting.
 struct V4l2Config {
   std::string device = "/dev/video0";  // the capture node
+  // GREY | Y10 | Y12 | Y16 (reduced to 8 bit) | YUYV (its Y plane) | MJPG
+  // (decoded to grey); empty: the first of these the device offers, in that order.
+  std::string pixel_format;
+  int width = 0, height = 0;  // 0: the device's current size
+  double frame_rate = 0;      // > 0: set (VIDIOC_S_PARM)
+  // > 0: set (V4L2_CID_EXPOSURE_ABSOLUTE, in 100 us steps), auto exposure off
+  double exposure_us = 0;
+  int gain = -1;               // >= 0: set (V4L2_CID_GAIN, the device's units), auto gain off
+  int buffers = 4;             // mmap buffers asked of the driver (it may grant more or fewer)
+  int lost_after_ms = 3000;    // no frame this long while streaming: the device is lost
+  int reopen_every_ms = 1000;  // while lost, next() tries to reopen at most this often
 
   std::string validate() const;
 };
