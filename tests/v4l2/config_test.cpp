@@ -1,9 +1,10 @@
 // The V4L2 backend on the host: its options are checked in words, and a node
 // that is missing or is not a V4L2 device is a clear start() error.
+#include "gonio/daemon/config.h"
+
 #include <gtest/gtest.h>
 
 #include "gonio/camera/factory.h"
-#include "gonio/daemon/config.h"
 #include "temp_dir.h"
 #include "v4l2/v4l2_camera.h"
 
