@@ -80,6 +80,13 @@ class LoopbackTest : public ::testing::Test {
         ADD_FAILURE() << "frame " << i << ": status " << static_cast<int>(s) << " " << cam->error();
         break;
       }
+      // v4l2loopback stamps a buffer (CLOCK_MONOTONIC) when it is written but
+      // does not flag the clock: the dequeue time stands in, the driver's
+      // stamp is the device time, before it.
+      const std::int64_t returned = gonio::base::monotonicNs();
+      EXPECT_LE(returned - f.t_capture_mono_ns, 200000000) << "not the dequeue time";
+      EXPECT_GT(f.t_device_ns, 0);
+      EXPECT_LE(f.t_device_ns, f.t_capture_mono_ns);
       EXPECT_EQ(f.image.type(), CV_8UC1);
       EXPECT_GT(f.sequence, last_seq);
       last_seq = f.sequence;
@@ -115,12 +122,6 @@ TEST_F(LoopbackTest, KnownAngleFramesArriveByteExactAndMeasureAtTheirAngles) {
   gonio::vision::FrameMeasurer measurer = truthMeasurer();
   for (std::size_t k = 0; k < got.size(); ++k) {
     if (got[k].image.empty()) continue;
-    // v4l2loopback stamps buffers with CLOCK_MONOTONIC but does not flag it:
-    // the dequeue time stands in, the driver's stamp is the device time.
-    EXPECT_GT(got[k].t_device_ns, 0);
-    const std::int64_t age = gonio::base::monotonicNs() - got[k].t_capture_mono_ns;
-    EXPECT_GE(age, 0);
-    EXPECT_LT(age, 60000000000);
     measurer.reset();
     const auto out = measurer.measure(got[k].image);
     ASSERT_TRUE(out.result.ok()) << "at " << frames_.angles_deg[k] << " deg";

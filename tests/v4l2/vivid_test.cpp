@@ -4,8 +4,10 @@
 // a simulated unplug) counted and recovered from, and its gain control.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <set>
+#include <vector>
 
 #include "gonio/base/clock.h"
 #include "v4l2/v4l2_camera.h"
@@ -58,8 +60,10 @@ class VividTest : public ::testing::Test {
     ASSERT_TRUE(gonio::test::setControl(node_, "osd_text_mode", 2));
     ASSERT_TRUE(gonio::test::setControl(node_, "timestamp_source", 0));
   }
-  // n frames; each checked; returns the last.
-  Frame stream(V4l2Camera* cam, int n, const std::string& what) {
+  // n frames; each checked; returns the last. *latency_ms (if given): for
+  // each frame, from its capture time to next() returning it.
+  Frame stream(V4l2Camera* cam, int n, const std::string& what,
+               std::vector<double>* latency_ms = nullptr) {
     Frame f, last;
     for (int i = 0; i < n; ++i) {
       const FrameStatus s = cam->next(&f, milliseconds(3000));
@@ -67,6 +71,8 @@ class VividTest : public ::testing::Test {
         ADD_FAILURE() << what << " frame " << i << ": " << cam->error();
         break;
       }
+      if (latency_ms)
+        latency_ms->push_back((gonio::base::monotonicNs() - f.t_capture_mono_ns) * 1e-6);
       EXPECT_EQ(f.image.cols, cam->width());
       EXPECT_EQ(f.image.rows, cam->height());
       if (i > 0) {
@@ -97,7 +103,8 @@ TEST_F(VividTest, ThreeHundredFramesInTwoFormatsAndSizesWithNoLeakedBuffers) {
     ASSERT_TRUE(cam.start()) << cam.error();
     EXPECT_EQ(cam.pixelFormat(), c.format);
     const std::int64_t t0 = gonio::base::monotonicNs();
-    const Frame last = stream(&cam, 300, what);
+    std::vector<double> latency;
+    const Frame last = stream(&cam, 300, what, &latency);
     const double s = secondsSince(t0);
     expectColourBars(last.image, what);
     // vivid flags its stamps CLOCK_MONOTONIC: they are the capture times.
@@ -108,11 +115,14 @@ TEST_F(VividTest, ThreeHundredFramesInTwoFormatsAndSizesWithNoLeakedBuffers) {
     CameraStats st = cam.stats();
     EXPECT_EQ(st.frames_delivered, 300u);
     EXPECT_EQ(last.sequence, st.frames_delivered + st.frames_dropped) << what;
+    ASSERT_EQ(latency.size(), 300u) << what;
+    std::sort(latency.begin(), latency.end());
     std::printf(
         "%s: 300 frames in %.2f s (%.1f fps; vivid set to %.1f fps), %llu dropped, "
-        "pool %d\n",
+        "pool %d; start of frame to next() p50 %.1f ms, p99 %.1f ms\n",
         what.c_str(), s, 300 / s, cam.frameRate(),
-        static_cast<unsigned long long>(st.frames_dropped), cam.buffers().pool);
+        static_cast<unsigned long long>(st.frames_dropped), cam.buffers().pool,
+        latency[latency.size() / 2], latency[latency.size() * 99 / 100]);
     // Stop and start again: the same object streams, its pool whole again.
     cam.stop();
     EXPECT_EQ(cam.buffers().in_driver, -1);

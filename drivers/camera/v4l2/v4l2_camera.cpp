@@ -326,8 +326,7 @@ FrameStatus V4l2Camera::lost(const std::string& why) {
 
 bool V4l2Camera::reopen(std::int64_t deadline_ns) {
   for (;;) {
-    const std::int64_t now = base::monotonicNs();
-    if (now >= next_reopen_ns_) {
+    if (base::monotonicNs() >= next_reopen_ns_) {
       std::string why;
       if (open(&why)) {
         ++buffers_.reopened;
@@ -337,10 +336,14 @@ bool V4l2Camera::reopen(std::int64_t deadline_ns) {
       close();
       error_ = name() + ": " + why + "; reopening every " +
                std::to_string(config_.v4l2.reopen_every_ms) + " ms";
-      next_reopen_ns_ = now + config_.v4l2.reopen_every_ms * kMsNs;
+      next_reopen_ns_ = base::monotonicNs() + config_.v4l2.reopen_every_ms * kMsNs;
     }
-    if (next_reopen_ns_ >= deadline_ns) return false;
-    std::this_thread::sleep_for(std::chrono::nanoseconds(next_reopen_ns_ - now));
+    // Until the next attempt or the deadline: a caller looping on kError
+    // does not spin.
+    const std::int64_t now = base::monotonicNs();
+    if (now >= deadline_ns) return false;
+    std::this_thread::sleep_for(
+        std::chrono::nanoseconds(std::min(next_reopen_ns_, deadline_ns) - now));
   }
 }
 

@@ -71,7 +71,8 @@ class V4l2Camera final : public Camera {
   void close();
   // The device is gone or silent: closes it; later next() calls reopen it.
   FrameStatus lost(const std::string& why);
-  // Reopens when due, waiting for the next attempt until the deadline.
+  // Reopens when due (at most every reopen_every_ms), trying again until the
+  // deadline; false (having waited until it) if the device is still away.
   bool reopen(std::int64_t deadline_ns);
   // One dequeued buffer: true with *frame filled; false for a failed, late or
   // unconvertible one (counted).
