@@ -245,3 +245,33 @@ TEST_F(LoopbackTest, DiscoveryListsVividAndTheLoopbackNodeWithFormatsSizesAndRat
   std::printf("vivid GREY 640x480: %.1f to %.1f fps\n", vga->min_fps, vga->max_fps);
   EXPECT_TRUE(has(*loop, "GREY", a.cols, a.rows)) << "v4l2loopback: not the writer's format";
 }
+
+// bench/README.md "Issue 8: V4L2" (not run by ctest; run with
+// --gtest_also_run_disabled_tests --gtest_filter='*Throughput*'): frames
+// through v4l2loopback at several writer rates, each frame checked against
+// the written images (torn = none of them), and vivid at its fastest rate.
+TEST_F(LoopbackTest, DISABLED_ThroughputAtWriterRates) {
+  std::vector<LoopbackWriter::Bytes> raw;
+  for (const cv::Mat& g : frames_.grey) raw.push_back(bytesOf(g));
+  const int w = frames_.grey[0].cols, h = frames_.grey[0].rows;
+  for (double fps : {10.0, 30.0, 60.0, 120.0}) {
+    ASSERT_TRUE(writer_.start(kLoopback, V4L2_PIX_FMT_GREY, w, h, raw, fps, true, &why_)) << why_;
+    V4l2Camera cam(loopbackConfig());
+    ASSERT_TRUE(cam.start()) << cam.error();
+    int torn = 0, frames = 0;
+    const std::int64_t t0 = gonio::base::monotonicNs();
+    Frame f;
+    while (secondsSince(t0) < 5 && cam.next(&f, milliseconds(1000)) == FrameStatus::kOk) {
+      ++frames;
+      torn += matchOf(f.image, frames_.grey) < 0;
+    }
+    const double s = secondsSince(t0);
+    std::printf(
+        "v4l2loopback GREY %dx%d, writer at %.0f fps: %d frames in %.1f s (%.1f fps), "
+        "%d torn, %llu dropped (sequence gaps)\n",
+        w, h, fps, frames, s, frames / s, torn,
+        static_cast<unsigned long long>(cam.stats().frames_dropped));
+    cam.stop();
+    writer_.stop();
+  }
+}

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <set>
+#include <tuple>
 #include <vector>
 
 #include "gonio/base/clock.h"
@@ -226,4 +227,34 @@ TEST_F(VividTest, AFormatOrSizeTheDeviceCannotGiveIsNamed) {
   EXPECT_FALSE(odd.start());
   EXPECT_NE(odd.error().find("asked GREY 333x111, the device gives GREY"), std::string::npos)
       << odd.error();
+}
+
+// bench/README.md "Issue 8: V4L2" (not run by ctest): vivid at the fastest
+// rate it offers at each size, 300 frames.
+TEST_F(VividTest, DISABLED_ThroughputAtTheFastestRate) {
+  ASSERT_TRUE(gonio::test::setControl(node_, "timestamp_source", 1));
+  for (const auto& [fmt, w, h] :
+       {std::tuple{"GREY", 320, 180}, std::tuple{"GREY", 640, 480}, std::tuple{"YUYV", 640, 480}}) {
+    std::vector<CameraInfo> cams;
+    std::string why;
+    ASSERT_TRUE(listCameras("v4l2", &cams, &why)) << why;
+    double fastest = 0;
+    for (const CameraInfo& c : cams)
+      for (const CameraMode& m : c.modes)
+        if (c.device == node_ && m.pixel_format == fmt && m.width == w && m.height == h)
+          fastest = m.max_fps;
+    V4l2Camera cam(vividConfig(fmt, w, h, fastest));
+    ASSERT_TRUE(cam.start()) << cam.error();
+    std::vector<double> latency;
+    const std::int64_t t0 = gonio::base::monotonicNs();
+    stream(&cam, 300, fmt, &latency);
+    const double s = secondsSince(t0);
+    ASSERT_EQ(latency.size(), 300u);
+    std::sort(latency.begin(), latency.end());
+    std::printf(
+        "vivid %s %dx%d at %.0f fps: 300 frames in %.2f s (%.1f fps), %llu dropped; "
+        "start of frame to next() p50 %.1f ms, p99 %.1f ms\n",
+        fmt, w, h, fastest, s, 300 / s, static_cast<unsigned long long>(cam.stats().frames_dropped),
+        latency[latency.size() / 2], latency[latency.size() * 99 / 100]);
+  }
 }
