@@ -138,18 +138,20 @@ TEST_F(VividTest, ThreeHundredFramesInTwoFormatsAndSizesWithNoLeakedBuffers) {
   }
 }
 
-// Y16 is reduced to 8 bit: the same bars as GREY (vivid's Y16 is its 8-bit
-// value in the high byte), at most one level apart from rounding.
-TEST_F(VividTest, Y16IsReducedToTheGreyOfGrey) {
-  cv::Mat grey, y16;
-  for (const char* fmt : {"GREY", "Y16"}) {
+// Y10, Y12 and Y16 are reduced to 8 bit: the same bars as GREY (vivid puts
+// its 8-bit value in the top bits), at most one level apart from rounding.
+TEST_F(VividTest, DeepGreyIsReducedToTheLevelsOfGrey) {
+  cv::Mat grey;
+  for (const char* fmt : {"GREY", "Y10", "Y12", "Y16"}) {
     V4l2Camera cam(vividConfig(fmt, 320, 180));
     ASSERT_TRUE(cam.start()) << cam.error();
+    EXPECT_EQ(cam.pixelFormat(), fmt);
     Frame f;
     ASSERT_EQ(cam.next(&f, milliseconds(3000)), FrameStatus::kOk) << cam.error();
-    (std::string(fmt) == "GREY" ? grey : y16) = f.image.row(f.image.rows - 2).clone();
+    expectColourBars(f.image, fmt);
+    if (grey.empty()) grey = f.image.clone();
+    EXPECT_LE(cv::norm(grey, f.image, cv::NORM_INF), 1) << fmt << " against GREY";
   }
-  EXPECT_LE(cv::norm(grey, y16, cv::NORM_INF), 1);
 }
 
 TEST_F(VividTest, FailedBuffersAndSequenceGapsAreCountedAsDrops) {
