@@ -46,7 +46,9 @@ int runGonio(int argc, char** argv) {
                ": single-axis rotation angle from a camera and a printed checkerboard "
                "(Dong et al. 2015).\nExit codes: 0 ok, 1 bad input or failed processing, 2 usage."};
   app.option_defaults()->always_capture_default();
-  app.set_version_flag("--version", GONIO_VERSION);
+  app.set_version_flag(
+      "--version", [] { return std::string("gonio " GONIO_VERSION "\n") + cameraBackendsLine(); },
+      "print the version and the camera backends this build has");
   app.require_subcommand(1);
   bool quiet = false;
 
@@ -55,6 +57,8 @@ int runGonio(int argc, char** argv) {
   commands.push_back(addDiffCommand(app));
   commands.push_back(addSimulateCommand(app, &quiet));
   commands.push_back(addReportCommand(app));
+  commands.push_back(addCamerasCommand(app));
+  commands.push_back(addCaptureCommand(app, &quiet));
 
   bool parsed = false;
   if (const int code = parseOrExit(app, argc, argv, &parsed); !parsed) return code;

@@ -43,6 +43,16 @@ void Console::error(const std::string& msg) {
   std::fprintf(stderr, "gonio: error: %s\n", line.c_str());
 }
 
+void Console::status(const std::string& line) {
+  if (quiet_) return;
+  if (tty_) {
+    std::fprintf(stderr, "\r%s\033[K", line.c_str());
+    open_ = true;
+  } else {
+    std::fprintf(stderr, "%s\n", line.c_str());
+  }
+}
+
 void Console::finish() {
   if (open_) std::fputc('\n', stderr);
   open_ = false;

@@ -31,7 +31,11 @@ class Console {
   void info(const std::string& msg);
   void warn(const std::string& msg);
   void error(const std::string& msg);
+  // A live status line: rewritten in place on a terminal, else one line each
+  // call (silenced by --quiet).
+  void status(const std::string& line);
   void finish();
+  bool tty() const { return tty_; }
 
  private:
   bool quiet_;
@@ -76,5 +80,10 @@ Command addMeasureCommand(CLI::App& app, bool* quiet);                  // cmd_m
 Command addDiffCommand(CLI::App& app);                                  // cmd_diff.cpp
 Command addSimulateCommand(CLI::App& app, bool* quiet);                 // cmd_simulate.cpp
 Command addReportCommand(CLI::App& app);                                // cmd_simulate.cpp
+Command addCamerasCommand(CLI::App& app);                               // cmd_cameras.cpp
+Command addCaptureCommand(CLI::App& app, bool* quiet);                  // cmd_capture.cpp
+
+// "camera backends: synthetic folder ... (libcamera: not built)", for --version.
+std::string cameraBackendsLine();  // cmd_cameras.cpp
 
 }  // namespace gonio::cli

@@ -10,6 +10,7 @@ find_package(Threads REQUIRED)
 
 add_library(gonio_camera STATIC
   src/camera_config.cpp
+  src/camera_spec.cpp
   src/trajectory.cpp
   src/factory.cpp
   file/paced_camera.cpp

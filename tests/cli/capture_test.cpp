@@ -1,0 +1,173 @@
+// `gonio capture`, `gonio cameras` and `gonio --version` with the backends
+// every build has (the synthetic scene, image folders); the Aravis fake camera
+// runs in capture_aravis_test.cpp.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli_util.h"
+#include "gonio/camera/factory.h"
+#include "gonio/io/calibration_file.h"
+
+namespace gonio::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using test::TempDir;
+
+std::vector<std::string> filesIn(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// `gonio simulate --points-only`: the scene's truth (an axis file the synthetic
+// camera renders) and its target file, in d/sim.
+void makeScene(const TempDir& d) {
+  ASSERT_RUN_OK(test::runGonio(d, {"simulate", "--out", "sim", "--points-only", "-q"}));
+}
+
+// The board turning at 20 deg/s from 0 deg, 10 frames a second.
+const char* kTurningBoard =
+    "synthetic:scene=sim/truth_axis.yaml,trajectory.kind=ramp,trajectory.from_deg=0,"
+    "trajectory.to_deg=80,trajectory.rate_deg_s=20,fps=10";
+
+TEST(GonioVersion, NamesTheVersionAndWhichCameraBackendsAreBuilt) {
+  TempDir d;
+  const auto r = test::runGonio(d, {"--version"});
+  ASSERT_RUN_OK(r);
+  const auto out = test::lines(r.out);
+  ASSERT_EQ(out.size(), 2u) << r.out;
+  EXPECT_EQ(out[0].rfind("gonio 0.", 0), 0u) << out[0];
+  EXPECT_EQ(out[1].rfind("camera backends: synthetic folder video", 0), 0u) << out[1];
+  for (const auto& b : camera::cameraBackends()) {
+    if (camera::backendBuilt(b)) {
+      EXPECT_CONTAINS(out[1].substr(0, out[1].find('(')), " " + b);
+    } else {
+      EXPECT_CONTAINS(out[1], "(" + b + ": not built)");
+    }
+  }
+}
+
+TEST(GonioCameras, SaysForEachDiscoveryBackendWhetherItIsBuilt) {
+  TempDir d;
+  const auto r = test::runGonio(d, {"cameras", "--json", "--backend", "libcamera"});
+  if (camera::backendBuilt("libcamera")) GTEST_SKIP() << "libcamera is built: vimc tests it";
+  EXPECT_EQ(r.code, 1) << test::describe(r);
+  EXPECT_CONTAINS(r.out, "{\"backend\": \"libcamera\", \"built\": false, \"ok\": false");
+  EXPECT_CONTAINS(r.err, "gonio: error: libcamera: not built in this gonio");
+  const auto file = test::runGonio(d, {"cameras", "--backend", "folder"});
+  EXPECT_EQ(file.code, 2) << test::describe(file);
+  EXPECT_CONTAINS(file.err, "'folder' is not a backend with discovery");
+}
+
+TEST(GonioCapture, TurningBoardGivesASequenceCalibrateAxisAccepts) {
+  TempDir d;
+  makeScene(d);
+  const auto cap =
+      test::runGonio(d, {"capture", "--camera", kTurningBoard, "--target", "sim/target.yaml",
+                         "--moved-deg", "8", "--count", "6", "--out", "cap"});
+  ASSERT_RUN_OK(cap);
+  EXPECT_EQ(filesIn(d / "cap"),
+            (std::vector<std::string>{"c00000.png", "c00001.png", "c00002.png", "c00003.png",
+                                      "c00004.png", "c00005.png"}));
+  EXPECT_CONTAINS(cap.err, "capture: saved c00000.png (1/6): board found, 48/48 corners");
+  EXPECT_CONTAINS(cap.err, "coverage");
+  EXPECT_CONTAINS(cap.err, "range");
+  EXPECT_CONTAINS(cap.out, "cap: 6 frame(s) saved, c00000.png to c00005.png");
+  ASSERT_RUN_OK(test::runGonio(d, {"calibrate", "axis", "--target", "sim/target.yaml", "--images",
+                                   "cap", "--out", "axis.yaml", "-q"}));
+  auto cal = io::readAxisCalibrationFile(d / "axis.yaml");
+  ASSERT_TRUE(cal.ok()) << cal.error();
+  ASSERT_EQ(cal->frame_angles_deg.size(), 6u);
+  // Each frame was saved when the board had turned 8 deg (as capture saw it,
+  // without intrinsics) since the one before: the calibration's angles say so.
+  for (size_t i = 1; i < 6; ++i) {
+    const double step = cal->frame_angles_deg[i] - cal->frame_angles_deg[i - 1];
+    EXPECT_GE(step, 7.9) << "frame " << i;
+    EXPECT_LT(step, 24) << "frame " << i;
+  }
+}
+
+TEST(GonioCapture, EveryFrameOfAFolderInOrderThenAppendContinues) {
+  TempDir d;
+  fs::create_directory(d / "imgs");
+  for (int i = 0; i < 3; ++i)
+    cv::imwrite(d / ("imgs/f" + std::to_string(i) + ".png"),
+                cv::Mat(48, 64, CV_8UC1, cv::Scalar(40 + 50 * i)));
+  const std::vector<std::string> args = {
+      "capture", "--camera", "folder:path=imgs,loop=false,fps=50", "--every", "0.001",
+      "--out",   "cap"};
+  ASSERT_RUN_OK(test::runGonio(d, args));
+  EXPECT_EQ(filesIn(d / "cap"),
+            (std::vector<std::string>{"c00000.png", "c00001.png", "c00002.png"}));
+  for (int i = 0; i < 3; ++i) {
+    const cv::Mat got = cv::imread(d / ("cap/c0000" + std::to_string(i) + ".png"), 0);
+    ASSERT_FALSE(got.empty());
+    EXPECT_EQ(got.at<unsigned char>(0, 0), 40 + 50 * i) << "frame " << i;
+  }
+  const auto again = test::runGonio(d, args);
+  EXPECT_EQ(again.code, 1);
+  EXPECT_CONTAINS(again.err, "cap: folder is not empty (holds c0000");
+  EXPECT_CONTAINS(again.err, "--append");
+  auto append = args;
+  append.push_back("--append");
+  const auto more = test::runGonio(d, append);
+  ASSERT_RUN_OK(more);
+  EXPECT_CONTAINS(more.out, "c00003.png to c00005.png");
+  EXPECT_EQ(filesIn(d / "cap").size(), 6u);
+  test::spit(d / "cap/notes.txt", "x");
+  const auto foreign = test::runGonio(d, append);
+  EXPECT_EQ(foreign.code, 1);
+  EXPECT_CONTAINS(foreign.err, "--append: notes.txt is not a frame of a capture");
+}
+
+// Enter on stdin saves the next frame that shows the board; end of input ends.
+TEST(GonioCapture, KeyPressSavesAFrame) {
+  TempDir d;
+  makeScene(d);
+  const std::string cmd = "cd " + test::quote(d.path()) + " && printf '\\n' | " +
+                          test::quote(test::gonioBinary()) + " capture --camera " +
+                          test::quote(kTurningBoard) +
+                          " --target sim/target.yaml --out key >key.out 2>key.err";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << test::slurp(d / "key.err");
+  EXPECT_EQ(filesIn(d / "key"), (std::vector<std::string>{"c00000.png"}));
+  EXPECT_CONTAINS(test::slurp(d / "key.err"), "press Enter to save a frame");
+}
+
+TEST(GonioCapture, MistakesAreClearErrors) {
+  TempDir d;
+  makeScene(d);
+  auto run = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = {"capture", "--out", "out"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return test::runGonio(d, a);
+  };
+  auto r = run({"--camera", "aravis:device=1,exposure=20"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_CONTAINS(r.err, "gonio: error: --camera: aravis: unknown key 'exposure'");
+  r = run({"--camera", "folder:path=nowhere", "--every", "1"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "camera folder:path=nowhere cannot start");
+  r = run({"--camera", "folder:path=sim", "--moved", "5"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_CONTAINS(r.err, "--moved / --moved-deg need --target");
+  r = run({"--camera", "folder:path=sim", "--every", "1", "--moved", "5"});
+  EXPECT_EQ(r.code, 2);
+  r = test::runGonio(d, {"capture", "--camera", "folder:path=sim", "--out", "no/such/dir"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "no/such/dir: cannot create the folder");
+  r = run({"--camera", "synthetic:fps=10"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "synthetic: give scene=FILE");
+  // A camera that sends nothing: the capture gives up after --timeout.
+  r = run({"--camera", std::string(kTurningBoard) + ",faults.stall_at_s=0,faults.stall_for_s=60",
+           "--every", "1", "--timeout", "0.5"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_CONTAINS(r.err, "no frame for 0.5 s; 0 frame(s) saved");
+}
+
+}  // namespace
+}  // namespace gonio::cli
