@@ -24,10 +24,17 @@ foreach(src ${GONIO_VISION_TESTS})
 endforeach()
 
 file(GLOB GONIO_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cpp)
+# cli/*_aravis_test.cpp run Aravis' fake GigE Vision camera: only WITH_ARAVIS.
+if(NOT GONIO_HAVE_ARAVIS)
+  list(FILTER GONIO_CLI_TESTS EXCLUDE REGEX "_aravis_test\\.cpp$")
+endif()
 foreach(src ${GONIO_CLI_TESTS})
   get_filename_component(n ${src} NAME_WE)
   gonio_add_test(cli_${n} SOURCES ${src} LIBS gonio::vision gonio::cli opencv_imgcodecs)
   add_dependencies(cli_${n} gonio)
+  if(n MATCHES "_aravis_test$")
+    target_link_libraries(cli_${n} PRIVATE PkgConfig::ARAVIS)
+  endif()
 endforeach()
 
 # The project's own QEMU test VM (tests/vm/README.md) for the tests that need
