@@ -1,12 +1,13 @@
 // `gonio cameras`: what each camera backend with discovery (aravis, v4l2,
 // libcamera) sees, as text or JSON; and the backends line of `gonio --version`.
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "camera_listing.h"
 #include "command.h"
-#include "gonio/camera/factory.h"
 
 namespace gonio::cli {
 
@@ -16,14 +17,6 @@ namespace {
 bool hasDiscovery(const std::string& backend) {
   return backend != "synthetic" && backend != "folder" && backend != "video";
 }
-
-struct BackendListing {
-  std::string backend;
-  bool built = false;
-  bool ok = false;
-  std::string error;
-  std::vector<camera::CameraInfo> cameras;
-};
 
 BackendListing listBackend(const std::string& backend) {
   BackendListing l;
@@ -35,9 +28,10 @@ BackendListing listBackend(const std::string& backend) {
 
 // --- text -------------------------------------------------------------------
 
+// JSON has no NaN or infinity: a rate that is not a number is not known (0).
 std::string fmtNumber(double v) {
   char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
+  std::snprintf(b, sizeof b, "%g", std::isfinite(v) ? v : 0.0);
   return b;
 }
 
@@ -59,16 +53,6 @@ std::string cameraText(const camera::CameraInfo& c) {
                                    : std::string();
     s += "    mode    " + m.pixel_format + size + rateText(m) + "\n";
   }
-  return s;
-}
-
-std::string listingText(const BackendListing& l) {
-  if (!l.built) return l.backend + ": not built\n";
-  if (!l.ok) return l.backend + ": cannot list cameras: " + l.error + "\n";
-  const size_t n = l.cameras.size();
-  std::string s =
-      l.backend + ": " + (n == 0 ? "no cameras" : std::to_string(n) + " camera(s)") + "\n";
-  for (const auto& c : l.cameras) s += cameraText(c);
   return s;
 }
 
@@ -105,7 +89,7 @@ std::string cameraJson(const camera::CameraInfo& c) {
          ", \"modes\": [" + modes + "]}";
 }
 
-std::string listingJson(const BackendListing& l) {
+std::string backendJson(const BackendListing& l) {
   std::string cams;
   for (const auto& c : l.cameras)
     cams += std::string(cams.empty() ? "" : ",") + "\n      " + cameraJson(c);
@@ -113,6 +97,26 @@ std::string listingJson(const BackendListing& l) {
          ", \"ok\": " + (l.ok ? "true" : "false") + ", \"error\": " + jsonString(l.error) +
          ", \"cameras\": [" + cams + (cams.empty() ? "" : "\n    ") + "]}";
 }
+
+}  // namespace
+
+std::string listingText(const BackendListing& l) {
+  if (!l.built) return l.backend + ": not built\n";
+  if (!l.ok) return l.backend + ": cannot list cameras: " + l.error + "\n";
+  const size_t n = l.cameras.size();
+  std::string s =
+      l.backend + ": " + (n == 0 ? "no cameras" : std::to_string(n) + " camera(s)") + "\n";
+  for (const auto& c : l.cameras) s += cameraText(c);
+  return s;
+}
+
+std::string listingJson(const std::vector<BackendListing>& all) {
+  std::string out;
+  for (const auto& l : all) out += std::string(out.empty() ? "" : ",") + "\n    " + backendJson(l);
+  return "{\"backends\": [" + out + "\n]}\n";
+}
+
+namespace {
 
 struct CamerasArgs {
   std::string backend;
@@ -132,11 +136,9 @@ std::optional<Failure> cmdCameras(const CamerasArgs& a) {
   }
   std::vector<BackendListing> all;
   for (const auto& b : names) all.push_back(listBackend(b));
-  std::string out;
-  for (const auto& l : all)
-    out +=
-        a.json ? std::string(out.empty() ? "" : ",") + "\n    " + listingJson(l) : listingText(l);
-  if (a.json) out = "{\"backends\": [" + out + "\n]}\n";
+  std::string out = a.json ? listingJson(all) : std::string();
+  if (!a.json)
+    for (const auto& l : all) out += listingText(l);
   std::fputs(out.c_str(), stdout);
   // One backend asked for by name that cannot answer is a failure; in the
   // overview a backend that is not built or fails is reported, not fatal.

@@ -127,7 +127,8 @@ struct Capture {
   int saved = 0;
   Clock::time_point last_save{}, last_status{};
   bool key_pending = false, key_eof = false;
-  std::string last_error;
+  std::string last_error;  // of the camera, while it is away
+  cv::Size size;           // of the first frame
 };
 
 double secondsBetween(Clock::time_point a, Clock::time_point b) {
@@ -203,11 +204,24 @@ void showStatus(Capture& c, const camera::Frame& f, const BoardView& view, bool 
   c.console.status(line);
 }
 
-std::optional<Failure> onFrame(Capture& c, const camera::Frame& f) {
+// Every frame of a capture must have one size (calibrate refuses a folder of
+// mixed sizes), the one --intrinsics is for.
+std::optional<Failure> checkSize(Capture& c, const camera::Frame& f) {
+  if (c.size.empty()) c.size = f.image.size();
+  if (f.image.size() != c.size)
+    return input("camera " + c.a.camera + ": the image size changed from " +
+                 std::to_string(c.size.width) + "x" + std::to_string(c.size.height) + " to " +
+                 std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows) +
+                 "; the frames of one capture must have one size");
   if (c.intrinsics && (f.image.cols != c.intrinsics->width || f.image.rows != c.intrinsics->height))
     return input(c.a.intrinsics + ": calibration is for " + std::to_string(c.intrinsics->width) +
                  "x" + std::to_string(c.intrinsics->height) + ", the camera gives " +
                  std::to_string(f.image.cols) + "x" + std::to_string(f.image.rows));
+  return std::nullopt;
+}
+
+std::optional<Failure> onFrame(Capture& c, const camera::Frame& f) {
+  if (auto fail = checkSize(c, f)) return fail;
   if (c.target && !c.coverage)
     c.coverage =
         std::make_unique<CaptureCoverage>(*c.target, f.image.cols, f.image.rows, c.intrinsics);
@@ -233,6 +247,8 @@ std::optional<Failure> captureLoop(Capture& c) {
     const camera::FrameStatus s = c.cam->next(&f, std::chrono::milliseconds(100));
     if (s == camera::FrameStatus::kOk) {
       last_frame = Clock::now();
+      if (!c.last_error.empty()) c.console.info("capture: camera " + c.a.camera + " is back");
+      c.last_error.clear();
       if (auto fail = onFrame(c, f)) return fail;
       continue;
     }

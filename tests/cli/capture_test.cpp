@@ -9,6 +9,8 @@
 #include "cli_util.h"
 #include "gonio/camera/factory.h"
 #include "gonio/io/calibration_file.h"
+#include "gonio/io/target_file.h"
+#include "gonio/vision/corner_detect.h"
 
 namespace gonio::cli {
 namespace {
@@ -135,6 +137,99 @@ TEST(GonioCapture, KeyPressSavesAFrame) {
   ASSERT_EQ(std::system(cmd.c_str()), 0) << test::slurp(d / "key.err");
   EXPECT_EQ(filesIn(d / "key"), (std::vector<std::string>{"c00000.png"}));
   EXPECT_CONTAINS(test::slurp(d / "key.err"), "press Enter to save a frame");
+}
+
+// Mean corner displacement (px) between two views of the whole board, by id.
+double meanMotionPx(const std::string& a, const std::string& b, const vision::Target& t) {
+  const auto va = vision::detectBoardLabeled(cv::imread(a, 0), t);
+  const auto vb = vision::detectBoardLabeled(cv::imread(b, 0), t);
+  if (!va || !vb || va->ids != vb->ids) return -1;
+  double sum = 0;
+  for (size_t k = 0; k < va->uv.size(); ++k) sum += (va->uv[k] - vb->uv[k]).norm();
+  return sum / va->uv.size();
+}
+
+TEST(GonioCapture, MovedSavesWhenTheCornersHaveMovedThatFar) {
+  TempDir d;
+  makeScene(d);
+  ASSERT_RUN_OK(
+      test::runGonio(d, {"capture", "--camera", kTurningBoard, "--target", "sim/target.yaml",
+                         "--moved", "25", "--count", "4", "--out", "cap", "-q"}));
+  const auto target = io::readTargetFile(d / "sim/target.yaml");
+  ASSERT_TRUE(target.ok());
+  for (int i = 1; i < 4; ++i) {
+    const double px = meanMotionPx(d / ("cap/c0000" + std::to_string(i - 1) + ".png"),
+                                   d / ("cap/c0000" + std::to_string(i) + ".png"), target.value());
+    EXPECT_GE(px, 25 - 0.05) << "frame " << i;
+    EXPECT_LT(px, 250) << "frame " << i;
+  }
+}
+
+// With the camera's intrinsics the angle range capture reports is the one
+// the axis calibration finds.
+TEST(GonioCapture, AngleRangeWithIntrinsicsIsTheCalibratedRange) {
+  TempDir d;
+  makeScene(d);
+  const auto cap = test::runGonio(
+      d, {"capture", "--camera", kTurningBoard, "--target", "sim/target.yaml", "--intrinsics",
+          "sim/truth_axis.yaml", "--moved-deg", "8", "--count", "5", "--out", "cap"});
+  ASSERT_RUN_OK(cap);
+  EXPECT_EQ(cap.err.find("approx."), std::string::npos) << cap.err;
+  const auto cal = test::runGonio(d, {"calibrate", "axis", "--target", "sim/target.yaml",
+                                      "--images", "cap", "--out", "axis.yaml", "-q"});
+  ASSERT_RUN_OK(cal);
+  double captured = -1, calibrated = -1;
+  ASSERT_EQ(std::sscanf(cap.out.substr(cap.out.find("angle range")).c_str(), "angle range %lf",
+                        &captured),
+            1)
+      << cap.out;
+  ASSERT_EQ(std::sscanf(cal.out.substr(cal.out.find("angle range")).c_str(), "angle range %lf",
+                        &calibrated),
+            1)
+      << cal.out;
+  EXPECT_GE(captured, 32);
+  EXPECT_NEAR(captured, calibrated, 0.1);
+}
+
+// Enter while the board is out of view: said, and nothing saved.
+TEST(GonioCapture, KeyPressWithoutTheBoardSavesNothing) {
+  TempDir d;
+  makeScene(d);
+  fs::create_directory(d / "blank");
+  cv::imwrite(d / "blank/b.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)));
+  const std::string cmd = "cd " + test::quote(d.path()) + " && printf '\\n' | " +
+                          test::quote(test::gonioBinary()) +
+                          " capture --camera folder:path=blank,fps=20 --target sim/target.yaml "
+                          "--out key >key.out 2>key.err";
+  const int status = std::system(cmd.c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::string err = test::slurp(d / "key.err");
+  EXPECT_CONTAINS(err, "no board (0 corners seen");
+  EXPECT_CONTAINS(err, "not saved: no board in view");
+  EXPECT_CONTAINS(err, "gonio: error: camera folder:path=blank,fps=20: no frame saved");
+  EXPECT_TRUE(fs::is_empty(d / "key"));
+}
+
+// Ctrl-C ends a capture without a count cleanly: exit 0, whole frames only.
+TEST(GonioCapture, InterruptEndsTheCaptureKeepingTheFrames) {
+  TempDir d;
+  makeScene(d);
+  const std::string cmd =
+      "cd " + test::quote(d.path()) + " && { " + test::quote(test::gonioBinary()) +
+      " capture --camera " + test::quote(kTurningBoard) +
+      " --every 0.2 --out cap >cap.out 2>cap.err & pid=$!; i=0; "
+      "while [ ! -e cap/c00001.png ] && [ $i -lt 600 ]; do sleep 0.05; i=$((i+1)); done; "
+      "kill -INT $pid; wait $pid; }";
+  const int status = std::system(cmd.c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 0) << test::slurp(d / "cap.err");
+  const auto names = filesIn(d / "cap");
+  ASSERT_GE(names.size(), 2u);
+  for (const auto& n : names) {
+    EXPECT_EQ(n.substr(n.size() - 4), ".png") << n;  // no temporary file left
+    EXPECT_FALSE(cv::imread(d / ("cap/" + n), 0).empty()) << n;
+  }
+  EXPECT_CONTAINS(test::slurp(d / "cap.out"),
+                  "cap: " + std::to_string(names.size()) + " frame(s) saved");
 }
 
 TEST(GonioCapture, MistakesAreClearErrors) {
