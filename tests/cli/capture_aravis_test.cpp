@@ -175,8 +175,10 @@ std::string selfPath() {
 // saying why it cannot; true when already inside.
 bool insidePrivateNetwork(const std::string& test) {
   if (std::getenv(kInNetns)) return true;
-  if (std::system("unshare -rn true >/dev/null 2>&1") != 0) {
-    std::printf("skip: unshare -rn is not permitted here (no private network namespace)\n");
+  if (std::system("unshare -rn ip link set lo up >/dev/null 2>&1") != 0) {
+    std::printf(
+        "skip: no private network namespace with loopback up here (unshare -rn ip link set lo "
+        "up fails: not permitted, or no unshare / ip)\n");
     std::fflush(stdout);
     std::_Exit(77);
   }
