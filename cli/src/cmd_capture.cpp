@@ -165,7 +165,7 @@ std::string fmt(const char* f, double v) {
 // board found / corners, coverage so far, the angle from the first saved view
 // and the range so far.
 std::string feedback(const Capture& c, const BoardView& view) {
-  if (!c.target) return "saved " + std::to_string(c.saved) + " frame(s)";
+  if (!c.target) return std::to_string(c.saved) + " saved (no --target: no board feedback)";
   const int n = c.target->numPoints();
   std::string s = view.found ? "board found, " + std::to_string(view.corners) + "/" +
                                    std::to_string(n) + " corners"
@@ -299,7 +299,12 @@ std::optional<Failure> cmdCapture(const CaptureArgs& a, Console& console) {
   c.cam->stop();
   console.finish();
   if (failure) return failure;
-  if (c.saved == 0) return input("camera " + a.camera + ": no frame saved");
+  if (c.saved == 0)
+    return input("camera " + a.camera + ": no frame saved" +
+                 (trigger == Trigger::kKey && c.key_eof
+                      ? " (the input ended: Enter on stdin saves a frame; or use --every, "
+                        "--moved, --moved-deg)"
+                      : ""));
   std::printf("%s: %d frame(s) saved, %s to %s", a.out.c_str(), c.saved,
               captureFrameName(c.folder.next_index).c_str(),
               captureFrameName(c.folder.next_index + c.saved - 1).c_str());
