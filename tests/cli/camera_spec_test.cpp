@@ -90,14 +90,22 @@ TEST(CameraSpec, MistakesNameTheKey) {
 }
 
 TEST(CameraSpec, KeysListTheBackendsOwnThenTheCommonOnes) {
+  auto names = [](const std::string& backend) {
+    std::vector<std::string> n;
+    for (const auto& k : cameraSpecKeys(backend)) n.push_back(k.key);
+    return n;
+  };
   const auto keys = cameraSpecKeys("aravis");
   ASSERT_FALSE(keys.empty());
-  EXPECT_EQ(keys.front(), "device");
-  EXPECT_NE(std::find(keys.begin(), keys.end(), "fps"), keys.end());
-  EXPECT_EQ(std::find(keys.begin(), keys.end(), "scene"), keys.end());  // synthetic's
+  EXPECT_EQ(keys.front().key, "device");
+  EXPECT_EQ(keys.front().yaml_path, "aravis.device");
+  EXPECT_EQ(keys.front().type, "a string");
+  const auto aravis = names("aravis");
+  EXPECT_NE(std::find(aravis.begin(), aravis.end(), "fps"), aravis.end());
+  EXPECT_EQ(std::find(aravis.begin(), aravis.end(), "scene"), aravis.end());  // synthetic's
   for (const auto& backend : cameraBackends()) {
     if (backend == "folder" || backend == "video" || backend == "synthetic") continue;
-    const auto k = cameraSpecKeys(backend);
+    const auto k = names(backend);
     EXPECT_NE(std::find(k.begin(), k.end(), "device"), k.end()) << backend;
   }
 }

@@ -224,9 +224,9 @@ std::vector<std::string> splitItems(const std::string& s) {
   return items;
 }
 
-std::string joinKeys(const std::vector<std::string>& keys) {
+std::string joinKeys(const std::vector<CameraSpecKey>& keys) {
   std::string s;
-  for (const auto& k : keys) s += (s.empty() ? "" : ", ") + k;
+  for (const auto& k : keys) s += (s.empty() ? "" : ", ") + k.key;
   return s;
 }
 
@@ -253,14 +253,14 @@ bool setItem(const std::string& backend, const std::string& item, std::set<std::
 
 }  // namespace
 
-std::vector<std::string> cameraSpecKeys(const std::string& backend) {
-  std::vector<std::string> own, common;
+std::vector<CameraSpecKey> cameraSpecKeys(const std::string& backend) {
+  std::vector<CameraSpecKey> own, common;
   const std::string prefix = backend + ".";
   for (const KeyRow& r : keyTable()) {
     if (r.path.rfind(prefix, 0) == 0)
-      own.push_back(r.path.substr(prefix.size()));
+      own.push_back({r.path.substr(prefix.size()), r.path, r.type});
     else if (isCommon(r))
-      common.push_back(r.path);
+      common.push_back({r.path, r.path, r.type});
   }
   own.insert(own.end(), common.begin(), common.end());
   return own;

@@ -31,8 +31,16 @@ struct CameraSpec {
 // False with *why (may be null) naming what is wrong.
 bool parseCameraSpec(const std::string& text, CameraSpec* spec, std::string* why);
 
-// The keys a spec for `backend` accepts, as written in the spec (the
-// backend's own keys, then the common ones), in table order.
-std::vector<std::string> cameraSpecKeys(const std::string& backend);
+// A key a spec takes: as written in the spec, where it is in goniod.yaml
+// (under `camera`), and what its value must be ("a number", ...).
+struct CameraSpecKey {
+  std::string key;        // e.g. device
+  std::string yaml_path;  // e.g. aravis.device
+  std::string type;
+};
+
+// The keys a spec for `backend` accepts (the backend's own keys, then the
+// common ones), in table order.
+std::vector<CameraSpecKey> cameraSpecKeys(const std::string& backend);
 
 }  // namespace gonio::camera
