@@ -212,6 +212,7 @@ io::Result<CaptureFolder> prepareCaptureFolder(const std::string& dir, bool appe
   if (!fs::exists(dir, ec)) {
     if (!fs::create_directory(dir, ec))
       return io::Error{dir + ": cannot create the folder: " + ec.message()};
+    f.created = true;
   } else if (!fs::is_directory(dir, ec)) {
     return io::Error{dir + ": not a folder"};
   }
@@ -231,6 +232,11 @@ io::Result<CaptureFolder> prepareCaptureFolder(const std::string& dir, bool appe
   }
   if (ec) return io::Error{dir + ": cannot list: " + ec.message()};
   return f;
+}
+
+void removeIfUnused(const CaptureFolder& folder) {
+  std::error_code ec;
+  if (folder.created && fs::is_empty(folder.dir, ec)) fs::remove(folder.dir, ec);
 }
 
 io::Status saveCaptureFrame(const CaptureFolder& folder, int index, const cv::Mat& gray) {

@@ -75,13 +75,16 @@ class CaptureCoverage {
 // in capture order; the first is `calibrate axis`'s reference). A folder that
 // holds anything is refused unless `append`, which continues after its last
 // frame and refuses files that are not frames of a capture (their names would
-// not sort into the sequence). A missing folder is created (its parent must exist).
+// not sort into the sequence). A missing folder is created (its parent must
+// exist); removeIfUnused removes it again when the capture saved nothing.
 struct CaptureFolder {
   std::string dir;
   int next_index = 0;
+  bool created = false;  // by prepareCaptureFolder (removed again if nothing is saved)
 };
 constexpr int kMaxCaptureFrames = 100000;
 io::Result<CaptureFolder> prepareCaptureFolder(const std::string& dir, bool append);
+void removeIfUnused(const CaptureFolder& folder);
 std::string captureFrameName(int index);
 // Saves `gray` as PNG, atomically (never a partial file, never a lost one).
 io::Status saveCaptureFrame(const CaptureFolder& folder, int index, const cv::Mat& gray);

@@ -279,6 +279,37 @@ std::optional<Failure> loadInputs(const CaptureArgs& a, Capture* c) {
   return std::nullopt;
 }
 
+// The camera started, frames until done, the camera stopped.
+std::optional<Failure> runCapture(Capture& c, const camera::CameraSpec& spec) {
+  auto cam = openCamera(c.a.camera, spec);
+  if (!cam) return input(cam.error());
+  c.cam = std::move(cam.value());
+  if (c.trigger == Trigger::kKey)
+    c.console.info("capture: press Enter to save a frame, end the input (Ctrl-D) to finish");
+  StopSignals signals;
+  auto failure = captureLoop(c);
+  c.cam->stop();
+  c.console.finish();
+  if (failure) return failure;
+  if (c.saved == 0)
+    return input("camera " + c.a.camera + ": no frame saved" +
+                 (c.trigger == Trigger::kKey && c.key_eof
+                      ? " (the input ended: Enter on stdin saves a frame; or use --every, "
+                        "--moved, --moved-deg)"
+                      : ""));
+  return std::nullopt;
+}
+
+void printSummary(const Capture& c) {
+  std::printf("%s: %d frame(s) saved, %s to %s", c.a.out.c_str(), c.saved,
+              captureFrameName(c.folder.next_index).c_str(),
+              captureFrameName(c.folder.next_index + c.saved - 1).c_str());
+  if (c.coverage)
+    std::printf(", coverage %.0f%%, angle range %.1f deg", 100 * c.coverage->coverage(),
+                c.coverage->angleRangeDeg());
+  std::printf("\n");
+}
+
 std::optional<Failure> cmdCapture(const CaptureArgs& a, Console& console) {
   Trigger trigger = Trigger::kKey;
   if (auto f = checkArgs(a, &trigger)) return f;
@@ -289,29 +320,10 @@ std::optional<Failure> cmdCapture(const CaptureArgs& a, Console& console) {
   auto folder = prepareCaptureFolder(a.out, a.append);
   if (!folder) return input(folder.error());
   c.folder = folder.value();
-  auto cam = openCamera(a.camera, spec);
-  if (!cam) return input(cam.error());
-  c.cam = std::move(cam.value());
-  if (trigger == Trigger::kKey)
-    console.info("capture: press Enter to save a frame, end the input (Ctrl-D) to finish");
-  StopSignals signals;
-  auto failure = captureLoop(c);
-  c.cam->stop();
-  console.finish();
+  const auto failure = runCapture(c, spec);
+  removeIfUnused(c.folder);
   if (failure) return failure;
-  if (c.saved == 0)
-    return input("camera " + a.camera + ": no frame saved" +
-                 (trigger == Trigger::kKey && c.key_eof
-                      ? " (the input ended: Enter on stdin saves a frame; or use --every, "
-                        "--moved, --moved-deg)"
-                      : ""));
-  std::printf("%s: %d frame(s) saved, %s to %s", a.out.c_str(), c.saved,
-              captureFrameName(c.folder.next_index).c_str(),
-              captureFrameName(c.folder.next_index + c.saved - 1).c_str());
-  if (c.coverage)
-    std::printf(", coverage %.0f%%, angle range %.1f deg", 100 * c.coverage->coverage(),
-                c.coverage->angleRangeDeg());
-  std::printf("\n");
+  printSummary(c);
   return std::nullopt;
 }
 

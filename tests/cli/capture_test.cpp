@@ -209,7 +209,7 @@ TEST(GonioCapture, KeyPressWithoutTheBoardSavesNothing) {
   EXPECT_CONTAINS(err, "no board (0 corners seen");
   EXPECT_CONTAINS(err, "not saved: no board in view");
   EXPECT_CONTAINS(err, "gonio: error: camera folder:path=blank,fps=20: no frame saved");
-  EXPECT_TRUE(fs::is_empty(d / "key"));
+  EXPECT_FALSE(fs::exists(d / "key"));  // made by capture, nothing saved: removed
 }
 
 // Ctrl-C ends a capture without a count cleanly: exit 0, whole frames only.
@@ -248,6 +248,7 @@ TEST(GonioCapture, MistakesAreClearErrors) {
   r = run({"--camera", "folder:path=nowhere", "--every", "1"});
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "camera folder:path=nowhere cannot start");
+  EXPECT_FALSE(fs::exists(d / "out")) << "the folder capture made for nothing is left behind";
   r = run({"--camera", "folder:path=sim", "--moved", "5"});
   EXPECT_EQ(r.code, 2);
   EXPECT_CONTAINS(r.err, "--moved / --moved-deg need --target");
