@@ -178,16 +178,17 @@ std::optional<double> CaptureCoverage::angleFromLastDeg(const BoardView& view) c
   return angleBetweenDeg(saved_.back(), view);
 }
 
-std::optional<double> CaptureCoverage::displacementFromLastPx(const BoardView& view) const {
-  if (saved_.empty() || !view.found) return std::nullopt;
-  const int n = target_.numPoints();
-  const auto last = byId(saved_.back(), n), cur = byId(view, n);
+std::optional<double> boardDisplacementPx(const vision::Target& target, const BoardView& from,
+                                          const BoardView& to) {
+  if (!from.found || !to.found) return std::nullopt;
+  const int n = target.numPoints();
+  const auto a = byId(from, n), b = byId(to, n);
   std::optional<double> best;
-  for (const auto& r : target_.symmetries()) {
+  for (const auto& r : target.symmetries()) {
     double sum = 0;
     int count = 0;
     for (int id = 0; id < n; ++id) {
-      const Eigen::Vector2d d = cur[id] - last[r.map[id]];
+      const Eigen::Vector2d d = b[id] - a[r.map[id]];
       if (d.allFinite()) {
         sum += d.norm();
         ++count;
@@ -196,6 +197,11 @@ std::optional<double> CaptureCoverage::displacementFromLastPx(const BoardView& v
     if (count > 0 && (!best || sum / count < *best)) best = sum / count;
   }
   return best;
+}
+
+std::optional<double> CaptureCoverage::displacementFromLastPx(const BoardView& view) const {
+  if (saved_.empty()) return std::nullopt;
+  return boardDisplacementPx(target_, saved_.back(), view);
 }
 
 // --- the output folder -------------------------------------------------------

@@ -28,6 +28,11 @@ struct BoardView {
 
 BoardView detectBoard(const cv::Mat& gray, const vision::Target& target);
 
+// Mean corner displacement (px) from one view of the whole board to another,
+// the least over the board's renumberings; nullopt unless both show it.
+std::optional<double> boardDisplacementPx(const vision::Target& target, const BoardView& from,
+                                          const BoardView& to);
+
 // What the saved views have covered. The rotation of a view is its board
 // pose's rotation from the first saved view's (solvePnP with the given
 // intrinsics, or without them with a pinhole whose focal length is estimated

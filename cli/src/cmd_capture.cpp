@@ -26,6 +26,7 @@ using Clock = std::chrono::steady_clock;
 struct CaptureArgs {
   std::string camera, out, target, intrinsics;
   double every_s = 0, moved_px = 0, moved_deg = 0, timeout_s = 10;
+  double still_px = 0;  // > 0: save only when the board moved less since the frame before
   int count = 0;
   bool append = false;
   int key_fd = 0;  // Enter on this descriptor saves a frame (key mode)
@@ -61,6 +62,9 @@ std::optional<Failure> checkArgs(const CaptureArgs& a, Trigger* trigger) {
     return usage("--every, --moved and --moved-deg must be above 0");
   if ((a.moved_px > 0 || a.moved_deg > 0) && a.target.empty())
     return usage("--moved / --moved-deg need --target (the board whose motion they measure)");
+  if (a.still_px < 0) return usage("--still must be above 0 px");
+  if (a.still_px > 0 && a.target.empty())
+    return usage("--still needs --target (the board whose motion it measures)");
   if (!a.intrinsics.empty() && a.target.empty())
     return usage("--intrinsics needs --target (they give the board's pose)");
   if (a.count < 0 || a.count >= kMaxCaptureFrames)
@@ -127,6 +131,7 @@ struct Capture {
   int saved = 0;
   Clock::time_point last_save{}, last_status{};
   bool key_pending = false, key_eof = false;
+  BoardView previous;      // the frame analysed before this one
   std::string last_error;  // of the camera, while it is away
   cv::Size size;           // of the first frame
 };
@@ -135,9 +140,18 @@ double secondsBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-// Whether this frame is to be saved (the board, when there is a target, must be in it).
+// --still: the board moved less than that since the frame before (a moving
+// board blurs).
+bool still(const Capture& c, const BoardView& view) {
+  if (c.a.still_px <= 0) return true;
+  const auto d = boardDisplacementPx(*c.target, c.previous, view);
+  return d && *d < c.a.still_px;
+}
+
+// Whether this frame is to be saved (the board, when there is a target, must
+// be in it, and still with --still).
 bool wantSave(Capture& c, const BoardView& view, Clock::time_point now) {
-  if (c.target && !view.found) return false;
+  if (c.target && (!view.found || !still(c, view))) return false;
   if (c.saved == 0 && c.trigger != Trigger::kKey) return true;
   switch (c.trigger) {
     case Trigger::kKey:
@@ -173,6 +187,7 @@ std::string feedback(const Capture& c, const BoardView& view) {
                                    (view.why.empty() ? "" : ": " + view.why) + ")";
   s += ", coverage " + fmt("%.0f%%", 100 * c.coverage->coverage());
   if (const auto a = c.coverage->angleFromFirstDeg(view)) s += ", angle " + fmt("%.1f deg", *a);
+  if (c.a.still_px > 0 && view.found) s += still(c, view) ? ", still" : ", moving";
   if (c.saved > 1)
     s += ", range " + fmt("%.1f deg", c.coverage->angleRangeDeg()) +
          (c.coverage->approximate() ? " (approx.: no --intrinsics)" : "");
@@ -226,11 +241,17 @@ std::optional<Failure> onFrame(Capture& c, const camera::Frame& f) {
     c.coverage =
         std::make_unique<CaptureCoverage>(*c.target, f.image.cols, f.image.rows, c.intrinsics);
   const BoardView view = c.target ? detectBoard(f.image, *c.target) : BoardView{};
-  if (wantSave(c, view, Clock::now())) return save(c, f, view);
-  const bool refused_key = c.trigger == Trigger::kKey && c.key_pending;
-  c.key_pending = false;
-  showStatus(c, f, view, refused_key);
-  return std::nullopt;
+  std::optional<Failure> failure;
+  if (wantSave(c, view, Clock::now())) {
+    failure = save(c, f, view);
+  } else {
+    // Enter without the board in view is refused; with it, moving, it waits.
+    const bool refused_key = c.trigger == Trigger::kKey && c.key_pending && !view.found;
+    if (refused_key) c.key_pending = false;
+    showStatus(c, f, view, refused_key);
+  }
+  c.previous = view;
+  return failure;
 }
 
 bool done(const Capture& c) {
@@ -350,6 +371,9 @@ Command addCaptureCommand(CLI::App& app, bool* quiet) {
   c->add_option(
       "--moved-deg", a->moved_deg,
       "save when the board turned DEG degrees since the last saved frame (axis sequence)");
+  c->add_option("--still", a->still_px,
+                "save only when the board's corners moved less than PX pixels (mean) since the "
+                "frame before (no motion blur)");
   c->add_option("--count", a->count, "stop after N saved frames (0: until stopped)");
   c->add_option("--timeout", a->timeout_s, "fail when no frame comes for S seconds");
   c->add_flag("--append", a->append, "add to a folder that holds an earlier capture");

@@ -9,6 +9,7 @@
 #include "cli_util.h"
 #include "gonio/camera/factory.h"
 #include "gonio/io/calibration_file.h"
+#include "gonio/io/csv_files.h"
 #include "gonio/io/target_file.h"
 #include "gonio/vision/corner_detect.h"
 
@@ -193,6 +194,31 @@ TEST(GonioCapture, AngleRangeWithIntrinsicsIsTheCalibratedRange) {
   EXPECT_NEAR(captured, calibrated, 0.1);
 }
 
+// --still: only frames where the board rests are saved. The board turns from
+// 0 to 30 deg, rests there 2 s, turns back and rests at 0 deg: the frames
+// saved are at 30 and 0 deg, none on the way (the first frame would be at the
+// start of the turn without --still).
+TEST(GonioCapture, StillSavesOnlyWhereTheBoardRests) {
+  TempDir d;
+  makeScene(d);
+  const auto cap = test::runGonio(
+      d, {"capture", "--camera",
+          "synthetic:scene=sim/truth_axis.yaml,trajectory.kind=ramp,trajectory.from_deg=0,"
+          "trajectory.to_deg=30,trajectory.rate_deg_s=15,trajectory.hold_s=2,fps=10",
+          "--target", "sim/target.yaml", "--moved-deg", "8", "--still", "0.3", "--count", "2",
+          "--out", "cap"});
+  ASSERT_RUN_OK(cap);
+  EXPECT_CONTAINS(cap.err, ", moving");
+  ASSERT_RUN_OK(test::runGonio(d, {"measure", "--calibration", "sim/truth_axis.yaml", "--images",
+                                   "cap", "--out", "angles.csv", "-q"}));
+  auto rows = io::readAnglesCsv(d / "angles.csv");
+  ASSERT_TRUE(rows.ok()) << rows.error();
+  ASSERT_EQ(rows->size(), 2u);
+  ASSERT_TRUE(rows->at(0).angle_deg && rows->at(1).angle_deg) << test::slurp(d / "angles.csv");
+  EXPECT_NEAR(*rows->at(0).angle_deg, 30, 0.05);
+  EXPECT_NEAR(*rows->at(1).angle_deg, 0, 0.05);
+}
+
 // Enter while the board is out of view: said, and nothing saved.
 TEST(GonioCapture, KeyPressWithoutTheBoardSavesNothing) {
   TempDir d;
@@ -254,6 +280,9 @@ TEST(GonioCapture, MistakesAreClearErrors) {
   EXPECT_CONTAINS(r.err, "--moved / --moved-deg need --target");
   r = run({"--camera", "folder:path=sim", "--every", "1", "--moved", "5"});
   EXPECT_EQ(r.code, 2);
+  r = run({"--camera", "folder:path=sim", "--every", "1", "--still", "0.5"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_CONTAINS(r.err, "--still needs --target");
   r = test::runGonio(d, {"capture", "--camera", "folder:path=sim", "--out", "no/such/dir"});
   EXPECT_EQ(r.code, 1);
   EXPECT_CONTAINS(r.err, "no/such/dir: cannot create the folder");
