@@ -76,7 +76,7 @@ TEST(CameraSpec, MistakesNameTheKey) {
   EXPECT_CONTAINS(unknown, "aravis: unknown key 'exposure'");
   EXPECT_CONTAINS(unknown, "exposure_us");  // the keys it does take are listed
   // another backend's key is not this one's
-  EXPECT_CONTAINS(refused("v4l2:pixel_format=Mono8"), "v4l2: unknown key 'pixel_format'");
+  EXPECT_CONTAINS(refused("v4l2:offset_x=3"), "v4l2: unknown key 'offset_x'");
   EXPECT_CONTAINS(refused("aravis:exposure_us=fast"),
                   "aravis: exposure_us must be a number (got 'fast')");
   EXPECT_CONTAINS(refused("aravis:width=64.5"), "aravis: width must be an integer (got '64.5')");

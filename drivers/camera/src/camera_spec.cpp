@@ -177,6 +177,15 @@ const std::vector<KeyRow>& keyTable() {
       GONIO_KEY("aravis.reopen_every_ms", config.aravis.reopen_every_ms),
       // camera.v4l2.* (the backend's options join here, one row each)
       GONIO_KEY("v4l2.device", config.v4l2.device),
+      GONIO_KEY("v4l2.pixel_format", config.v4l2.pixel_format),
+      GONIO_KEY("v4l2.width", config.v4l2.width),
+      GONIO_KEY("v4l2.height", config.v4l2.height),
+      GONIO_KEY("v4l2.frame_rate", config.v4l2.frame_rate),
+      GONIO_KEY("v4l2.exposure_us", config.v4l2.exposure_us),
+      GONIO_KEY("v4l2.gain", config.v4l2.gain),
+      GONIO_KEY("v4l2.buffers", config.v4l2.buffers),
+      GONIO_KEY("v4l2.lost_after_ms", config.v4l2.lost_after_ms),
+      GONIO_KEY("v4l2.reopen_every_ms", config.v4l2.reopen_every_ms),
       // camera.libcamera.*
       GONIO_KEY("libcamera.device", config.libcamera.device),
   };
