@@ -66,7 +66,10 @@ endif()
 set(GONIO_HAVE_V4L2 ${GONIO_HAVE_V4L2} CACHE INTERNAL "the V4L2 backend is built")
 message(STATUS "gonio: V4L2 camera backend: ${GONIO_HAVE_V4L2}")
 if(GONIO_HAVE_V4L2)
+  # MJPG frames are decoded by libjpeg itself, strictly (v4l2/jpeg_grey.h).
+  find_package(JPEG REQUIRED)
   target_sources(gonio_camera PRIVATE v4l2/v4l2_camera.cpp v4l2/v4l2_discovery.cpp
-    v4l2/v4l2_util.cpp)
+    v4l2/v4l2_util.cpp v4l2/jpeg_grey.cpp)
   target_compile_definitions(gonio_camera PRIVATE GONIO_WITH_V4L2)
+  target_link_libraries(gonio_camera PRIVATE JPEG::JPEG)
 endif()

@@ -13,6 +13,10 @@ gonio_add_test(v4l2_config_test PREFIX v4l2. SOURCES config_test.cpp
 target_include_directories(v4l2_config_test PRIVATE ${PROJECT_SOURCE_DIR}/drivers/camera
   ${PROJECT_SOURCE_DIR}/tests/daemon)
 
+gonio_add_test(v4l2_jpeg_grey_test PREFIX v4l2. SOURCES jpeg_grey_test.cpp
+  LIBS gonio::camera opencv_imgcodecs opencv_imgproc)
+target_include_directories(v4l2_jpeg_grey_test PRIVATE ${PROJECT_SOURCE_DIR}/drivers/camera)
+
 add_executable(v4l2_render_frames render_frames.cpp)
 target_link_libraries(v4l2_render_frames PRIVATE gonio::vision opencv_imgcodecs)
 target_include_directories(v4l2_render_frames PRIVATE ${PROJECT_SOURCE_DIR}/tests/vision)

@@ -11,11 +11,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
 #include "gonio/base/clock.h"
+#include "jpeg_grey.h"
 #include "v4l2_util.h"
 
 namespace gonio::camera {
@@ -381,14 +381,8 @@ void V4l2Camera::stamp(const v4l2_buffer& b, Frame* frame) const {
 bool V4l2Camera::convert(const Mapping& m, std::size_t bytes, cv::Mat* out,
                          std::string* why) const {
   if (compressed(fourcc_)) {
-    const cv::Mat data(1, static_cast<int>(bytes), CV_8UC1, m.start);
-    *out = cv::imdecode(data, cv::IMREAD_GRAYSCALE);
-    if (out->cols != width_ || out->rows != height_) {
-      *why = "a " + std::to_string(bytes) + "-byte JPEG that does not decode to " +
-             std::to_string(width_) + "x" + std::to_string(height_);
-      return false;
-    }
-    return true;
+    return decodeJpegGrey(static_cast<const unsigned char*>(m.start), bytes, width_, height_, out,
+                          why);
   }
   const std::size_t need =
       std::size_t{bytes_per_line_} * (height_ - 1) + std::size_t(width_) * bytesPerPixel(fourcc_);
