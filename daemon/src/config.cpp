@@ -8,6 +8,7 @@
 
 #include "gonio/base/units.h"
 #include "gonio/io/calibration_file.h"
+#include "gonio/io/yaml_keys.h"
 
 namespace gonio::daemon {
 namespace {
@@ -26,6 +27,7 @@ class Section {
   }
   ~Section() {
     if (!node_ || !node_.IsMap()) return;
+    if (auto k = io::repeatedKey(node_)) fail(*k, "given twice");
     for (const auto& kv : node_) {
       const std::string k = kv.first.as<std::string>();
       if (!used_.count(k)) fail(k, "unknown key");

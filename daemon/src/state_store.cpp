@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "gonio/io/atomic_file.h"
+#include "gonio/io/yaml_keys.h"
 
 namespace gonio::daemon {
 namespace {
@@ -39,13 +40,11 @@ constexpr const char* kKeys[] = {"tare_deg", "direction", "enabled"};
 
 // Every key known and given once.
 std::string checkKeys(const YAML::Node& root) {
-  std::vector<std::string> seen;
+  if (auto k = io::repeatedKey(root)) return *k + ": given twice";
   for (const auto& kv : root) {
     const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
     if (std::find(std::begin(kKeys), std::end(kKeys), k) == std::end(kKeys))
       return "unknown key '" + k + "' (the keys are tare_deg, direction, enabled)";
-    if (std::find(seen.begin(), seen.end(), k) != seen.end()) return k + ": given twice";
-    seen.push_back(k);
   }
   return {};
 }

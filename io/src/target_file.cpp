@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "gonio/io/atomic_file.h"
+#include "gonio/io/yaml_keys.h"
 
 namespace gonio::io {
 
@@ -65,6 +66,7 @@ Result<vision::Target> parseTargetYaml(const std::string& text, const std::strin
   }
   if (!root || root.IsNull()) return Error{name + ": empty target file"};
   if (!root.IsMap()) return Error{name + ": expected a map with keys type, cols, rows, square_mm"};
+  if (auto k = repeatedKey(root)) return Error{name + ": key '" + *k + "' given twice"};
   static const std::set<std::string> known = {"type", "cols", "rows", "square_mm"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>("");

@@ -92,6 +92,8 @@ INSTANTIATE_TEST_SUITE_P(
                   "square_mm must be a positive"},
         BadTarget{"type: checkerboard\ncols: 1\nrows: 8\nsquare_mm: 30\n", "at least 2 x 2"},
         BadTarget{"type: checkerboard\ncols: 6\nrows: 8\nsquare: 30\n", "unknown key 'square'"},
+        BadTarget{"type: checkerboard\ncols: 6\nrows: 8\ncols: 9\nsquare_mm: 30\n",
+                  "key 'cols' given twice"},
         BadTarget{"type: checkerboard\ncols: [6\n", "not valid YAML"},
         BadTarget{"- 1\n- 2\n", "expected a map"}, BadTarget{"", "empty target file"}));
 

@@ -41,6 +41,8 @@ def main():
         fail("missing config not named: " + p.stderr)
     check(tmp, "axes: [\n  {name: x\n", "not valid YAML", "line")
     check(tmp, good + "bogus_key: 1\n", "bogus_key", "unknown key")
+    check(tmp, good + "stale_timeout_ms: 900\n", "stale_timeout_ms", "given twice")
+    check(tmp, good.replace("fps: 30", "fps: 30\n      fps: 60"), "axes[0].camera.fps", "given twice")
     check(tmp, good.replace("fps: 30", "fps: -5"), "axes[0].camera", "fps")
     check(tmp, good.replace("name: rudder", "name: Rudder Left"), "axes[0].name")
     check(tmp, good.replace("stale_timeout_ms: 150", "stale_timeout_ms: 2"), "stale_timeout_ms")
