@@ -2,6 +2,7 @@
 // (measured angles against the scene's truth).
 #include <cstdio>
 #include <memory>
+#include <set>
 
 #include "command.h"
 #include "gonio/cli/report.h"
@@ -15,6 +16,16 @@ using namespace io;  // the file formats (gonio/io) are this layer's vocabulary
 
 namespace {
 
+// A frame given twice would be counted twice (truth) or hide one answer (angles).
+template <typename Row>
+std::optional<Failure> refuseRepeatedFrames(const std::vector<Row>& rows, const std::string& path) {
+  std::set<std::string> seen;
+  for (const Row& r : rows)
+    if (!seen.insert(r.frame).second)
+      return input(path + ": frame '" + r.frame + "' is given twice");
+  return std::nullopt;
+}
+
 std::optional<Failure> cmdReport(const std::string& truth_path, const std::string& angles_path,
                                  double wrong_deg) {
   if (!(wrong_deg > 0)) return usage("--wrong-deg must be positive");
@@ -22,7 +33,12 @@ std::optional<Failure> cmdReport(const std::string& truth_path, const std::strin
   if (!truth) return input(truth.error());
   auto angles = readAnglesCsv(angles_path);
   if (!angles) return input(angles.error());
+  if (auto f = refuseRepeatedFrames(truth.value(), truth_path)) return f;
+  if (auto f = refuseRepeatedFrames(angles.value(), angles_path)) return f;
   const auto rep = compareToTruth(truth.value(), angles.value(), wrong_deg);
+  if (rep.unknown_frames.size() == angles->size())
+    return input(angles_path + ": none of its " + std::to_string(angles->size()) +
+                 " frames is in " + truth_path + " (a report of another run?)");
   std::fputs(formatAccuracyTable(rep).c_str(), stdout);
   return std::nullopt;
 }

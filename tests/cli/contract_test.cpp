@@ -509,6 +509,25 @@ TEST_F(BadInput, ReportWithBadTruth) {
   expectCleanFailure(r, 1, "truth.csv:1", "");
 }
 
+// A truth frame given twice would count twice; a report that matches no
+// frame (another run's truth) is an error, not an empty table with exit 0.
+TEST_F(BadInput, ReportRefusesRepeatedFramesAndNoMatch) {
+  ASSERT_RUN_OK(gonio(d, {"measure", "--calibration", "sim/truth_axis.yaml", "--points",
+                          "sim/test_points.csv", "--out", "angles.csv"}));
+  const std::string truth = slurp(d / "sim/truth.csv");
+  const auto rows = test::lines(truth);
+  ASSERT_GE(rows.size(), 2u);
+  spit(d / "twice.csv", truth + rows[1] + "\n");
+  expectCleanFailure(gonio(d, {"report", "--truth", "twice.csv", "angles.csv"}), 1,
+                     "twice.csv: frame", "");
+  std::string other = rows[0] + "\n";
+  for (size_t i = 1; i < rows.size(); ++i) other += "other_" + rows[i] + "\n";
+  spit(d / "other.csv", other);
+  const auto r = gonio(d, {"report", "--truth", "other.csv", "angles.csv"});
+  expectCleanFailure(r, 1, "angles.csv", "");
+  EXPECT_CONTAINS(r.err, "none of its");
+}
+
 TEST_F(BadInput, BadSimulateValueIsAUsageError) {
   const auto r = gonio(d, {"simulate", "--out", "s3", "--occluded-fraction", "1.5"});
   expectCleanFailure(r, 2, "--occluded-fraction", "");
