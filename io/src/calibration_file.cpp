@@ -1,6 +1,7 @@
 #include "gonio/io/calibration_file.h"
 
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
@@ -120,6 +121,10 @@ struct Reader {
       return bad(node, "malformed matrix: " + e.err);
     }
     if (m.empty() || m.channels() != 1) return bad(node, "malformed matrix");
+    // An integer matrix (dt: i, u, ...) would have truncated every value.
+    if (m.depth() != CV_64F && m.depth() != CV_32F)
+      return bad(node,
+                 "dt must be d (double) or f (float): an integer matrix truncates its values");
     cv::Mat d;
     m.convertTo(d, CV_64F);
     for (int r = 0; r < d.rows; ++r)
@@ -478,15 +483,28 @@ Status readAxisNodes(const cv::FileNode& root, const Reader& r, CalibrationFile*
   return okStatus();
 }
 
+// OpenCV 4.6's YAML parser puts its message, "(LINE): what", in the
+// exception's `func` and its own function name in `err` (persistence.cpp
+// parseError swaps them); either way the user gets "path:LINE: what".
+std::string parseErrorText(const std::string& path, const cv::Exception& e) {
+  for (const std::string& s : {e.func, e.err}) {
+    int line = 0, used = 0;
+    if (std::sscanf(s.c_str(), "(%d): %n", &line, &used) == 1 && used > 0)
+      return path + ":" + std::to_string(line) +
+             ": not a valid OpenCV YAML file: " + s.substr(static_cast<size_t>(used));
+  }
+  std::string msg = e.err;
+  for (char& c : msg)
+    if (c == '\n') c = ' ';
+  return path + ": not a valid OpenCV YAML file: " + msg;
+}
+
 Result<cv::FileNode> openRoot(const std::string& path, const std::string& text,
                               cv::FileStorage* fs) {
   try {
     fs->open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
-    std::string msg = e.err;
-    for (char& c : msg)
-      if (c == '\n') c = ' ';
-    return Error{path + ": not a valid OpenCV YAML file: " + msg};
+    return Error{parseErrorText(path, e)};
   }
   if (!fs->isOpened()) return Error{path + ": not a valid OpenCV YAML file"};
   const cv::FileNode root = fs->root();

@@ -310,7 +310,15 @@ INSTANTIATE_TEST_SUITE_P(
                 "node 'axis/direction_in_camera': disagrees"},
         BadNode{"frame_angles_deg: [ 0., ", "frame_angles_deg: [ ",
                 "node 'frame_angles_deg': expected one angle per frame"},
-        BadNode{"%YAML:1.0", "%YAML:1.0\n: : [", "not a valid OpenCV YAML file"}));
+        BadNode{"%YAML:1.0", "%YAML:1.0\n: : [", "not a valid OpenCV YAML file"},
+        // the parser's own words and line, not OpenCV's function names
+        BadNode{"image_height: 480", "image_height: [480,",
+                "axis.yaml:10: not a valid OpenCV YAML"},
+        BadNode{"image_height: 480", "image_height: .Nax",
+                "axis.yaml:9: not a valid OpenCV YAML file: Bad format of floating-point"},
+        // an integer matrix would truncate the focal length silently
+        BadNode{"   dt: d\n   data: [ 8.0112345678901", "   dt: i\n   data: [ 8.0112345678901",
+                "node 'camera_matrix': dt must be d (double) or f (float)"}));
 
 TEST(CalibrationFile, MissingFileIsNamed) {
   auto r = readCalibrationFile("/nonexistent/a.yaml");
