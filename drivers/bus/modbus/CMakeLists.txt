@@ -9,7 +9,8 @@ find_package(Threads REQUIRED)
 add_library(gonio_modbus STATIC
   src/register_map.cpp
   src/request.cpp
-  src/modbus_server.cpp)
+  src/modbus_server.cpp
+  src/server_config.cpp)
 add_library(gonio::modbus ALIAS gonio_modbus)
 target_include_directories(gonio_modbus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gonio_modbus PUBLIC gonio::base gonio::bus Threads::Threads PRIVATE PkgConfig::LIBMODBUS)
