@@ -58,6 +58,25 @@ axes:
       #     buffers: 8                            # stream buffer pool depth (1 to 64)
       #     lost_after_ms: 3000                   # no frame this long: camera fault, then reopen
       #     reopen_every_ms: 1000                 # reopen attempts at most this often
+      # libcamera backend (Raspberry Pi-class CSI sensors; built when libcamera-dev is found;
+      # `gonio cameras` lists the ids; LIBCAMERA_LOG_LEVELS=*:WARN quietens libcamera's log):
+      #   backend: libcamera
+      #   libcamera:
+      #     device: "/base/soc/i2c0mux/i2c@1/imx219@10"  # libcamera's camera id; empty: the first
+      #     role: viewfinder                      # viewfinder | video | still (libcamera's defaults)
+      #     pixel_format: ""                      # R8 | NV12 | NV21 | YUV420 | YVU420 | NV16 | NV61
+      #                                           # | YUV422 | YUYV | YVYU | UYVY | VYUY | BGR888
+      #                                           # | RGB888 | XRGB8888 | XBGR8888 | ARGB8888
+      #                                           # | ABGR8888 (all to grey); empty: the first offered
+      #     width: 0                              # 0/0: the role's size; the camera may adjust it
+      #     height: 0
+      #     exposure_us: 0                        # > 0: auto exposure off, this time (the camera
+      #                                           # must have ExposureTime); else automatic
+      #     gain: 0                               # > 0: analogue gain (1 = none)
+      #     frame_rate: 0                         # > 0: a fixed frame duration of 1/frame_rate
+      #     buffers: 0                            # 0: libcamera's count for the role; else 1 to 64
+      #     lost_after_ms: 3000                   # no frame this long: camera fault, then reopen
+      #     reopen_every_ms: 1000                 # reopen attempts at most this often
     estimator:
       max_sigma_deg: 0.05                         # refuse answers less sure than this
       max_rms_px: 1.5

@@ -6,7 +6,7 @@ set -eu
 PACKAGES="cmake ninja-build g++ pkg-config libopencv-dev libceres-dev libeigen3-dev \
 libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev \
 libmodbus-dev libsystemd-dev can-utils mbpoll socat iproute2 python3 python3-pip clang-format \
-libaravis-dev libusb-1.0-0-dev aravis-tools-cli"
+libaravis-dev libusb-1.0-0-dev aravis-tools-cli libcamera-dev libcamera-ipa"
 # Test peers from PyPI (decode CAN logs with the shipped DBC, poll the Modbus server).
 PY_PACKAGES="cantools pymodbus pyserial"
 
@@ -32,7 +32,10 @@ install_python() {
 # saying why.
 setup_vm() {
   vm="$(dirname "$0")/../tests/vm/run-in-vm.sh"
-  "$vm" --check >/dev/null 2>&1 && return 0
+  # the modules Debian does not ship too (tests/vm/modules/*.sh, e.g. vimc)
+  mods=$(for f in "$(dirname "$0")"/../tests/vm/modules/*.sh; do [ -f "$f" ] && basename "$f" .sh; done)
+  # shellcheck disable=SC2086
+  "$vm" --check $mods >/dev/null 2>&1 && return 0
   echo "install-deps: setting up the test VM (qemu, Debian kernel; once)"
   as_root=""
   [ "$(id -u)" -eq 0 ] || as_root="sudo"

@@ -150,7 +150,19 @@ void readAravis(Section a, camera::AravisConfig* ac) {
 
 void readV4l2(Section v, camera::V4l2Config* vc) { v.get("device", &vc->device); }
 
-void readLibcamera(Section l, camera::LibcameraConfig* lc) { l.get("device", &lc->device); }
+void readLibcamera(Section l, camera::LibcameraConfig* lc) {
+  l.get("device", &lc->device);
+  l.get("role", &lc->role);
+  l.get("pixel_format", &lc->pixel_format);
+  l.get("width", &lc->width);
+  l.get("height", &lc->height);
+  l.get("exposure_us", &lc->exposure_us);
+  l.get("gain", &lc->gain);
+  l.get("frame_rate", &lc->frame_rate);
+  l.get("buffers", &lc->buffers);
+  l.get("lost_after_ms", &lc->lost_after_ms);
+  l.get("reopen_every_ms", &lc->reopen_every_ms);
+}
 
 void readCamera(Section s, const fs::path& dir, camera::CameraConfig* c, std::string* scene) {
   s.get("id", &c->id);

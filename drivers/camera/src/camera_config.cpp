@@ -113,8 +113,34 @@ std::string V4l2Config::validate() const {
   return join(w);
 }
 
+const std::vector<std::string>& LibcameraConfig::pixelFormats() {
+  // Grey first, then the formats whose first plane is luma, then packed YUV, then RGB.
+  static const std::vector<std::string> kFormats = {
+      "R8",   "NV12", "NV21", "YUV420", "YVU420", "NV16",     "NV61",     "YUV422",   "YUYV",
+      "YVYU", "UYVY", "VYUY", "BGR888", "RGB888", "XRGB8888", "XBGR8888", "ARGB8888", "ABGR8888"};
+  return kFormats;
+}
+
 std::string LibcameraConfig::validate() const {
   std::vector<std::string> w;
+  if (role != "viewfinder" && role != "video" && role != "still")
+    w.push_back("libcamera: role '" + role + "' is not one of viewfinder, video, still");
+  const auto& f = pixelFormats();
+  if (!pixel_format.empty() && std::find(f.begin(), f.end(), pixel_format) == f.end()) {
+    std::string names;
+    for (const auto& n : f) names += (names.empty() ? "" : ", ") + n;
+    w.push_back("libcamera: pixel_format '" + pixel_format + "' is not one of " + names);
+  }
+  if (width < 0 || height < 0 || (width > 0) != (height > 0))
+    w.push_back("libcamera: width and height must both be 0 (the default) or both above 0");
+  if (!(exposure_us >= 0) || !(gain >= 0) || !(frame_rate >= 0) || !std::isfinite(exposure_us) ||
+      !std::isfinite(gain) || !std::isfinite(frame_rate))
+    w.push_back("libcamera: exposure_us, gain and frame_rate must be 0 or more");
+  if (buffers < 0 || buffers > kMaxBufferFrames)
+    w.push_back("libcamera: buffers must be 0 (libcamera's choice) to " + str(kMaxBufferFrames) +
+                " (got " + str(buffers) + ")");
+  if (lost_after_ms < 1 || reopen_every_ms < 1)
+    w.push_back("libcamera: lost_after_ms and reopen_every_ms must be 1 ms or more");
   if (!backendBuilt("libcamera"))
     w.push_back("libcamera: this build has no libcamera backend (WITH_LIBCAMERA off)");
   return join(w);

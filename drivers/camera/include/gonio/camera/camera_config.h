@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "gonio/camera/trajectory.h"
 #include "gonio/vision/axis_model.h"
@@ -92,10 +93,24 @@ struct V4l2Config {
 };
 
 // A libcamera camera (Raspberry Pi-class CSI sensors, vimc in the tests); built
-// only WITH_LIBCAMERA. The options are filled in by drivers/camera/libcamera.
+// only WITH_LIBCAMERA. Zero values leave the camera's own setting.
 struct LibcameraConfig {
   std::string device;  // libcamera's camera id (`gonio cameras`); empty: the first
+  // The stream's role, which picks libcamera's defaults: viewfinder | video | still.
+  std::string role = "viewfinder";
+  // One of pixelFormats() (libcamera's names; each is converted to grey), or
+  // empty: the first of them, in that order, that the camera offers.
+  std::string pixel_format;
+  int width = 0, height = 0;   // 0: the role's default size (the camera may adjust it)
+  double exposure_us = 0;      // > 0: auto exposure off, this exposure time
+  double gain = 0;             // > 0: this analogue gain (1 = none)
+  double frame_rate = 0;       // > 0: a fixed frame duration of 1 / frame_rate
+  int buffers = 0;             // 0: libcamera's count for the role; else 1 to 64
+  int lost_after_ms = 3000;    // no frame this long while streaming: the camera is lost
+  int reopen_every_ms = 1000;  // while lost, next() tries to reopen at most this often
 
+  // The pixel formats the backend converts to grey, in the order of preference.
+  static const std::vector<std::string>& pixelFormats();
   std::string validate() const;
 };
 
