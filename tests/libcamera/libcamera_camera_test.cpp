@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <opencv2/core.hpp>
+#include <thread>
 
 #include "gonio/base/clock.h"
 #include "gonio/camera/factory.h"
@@ -260,6 +261,47 @@ TEST(LibcameraVimc, SecondUserOfTheCameraIsRefused) {
   EXPECT_EQ(stream(first.get(), 5).count, 5u);
   first->stop();
   expectNoLeak(*first, 5);
+}
+
+bool writeFile(const char* path, const char* text) {
+  std::FILE* f = std::fopen(path, "w");
+  if (f == nullptr) return false;
+  const bool ok = std::fputs(text, f) >= 0;
+  return std::fclose(f) == 0 && ok;
+}
+
+// Unbinding the vimc platform device removes the camera under libcamera's
+// feet (as unplugging would). The VM has no udevd, so libcamera hears of it
+// only through the stream stopping: next() says so after lost_after_ms, and
+// the reopen attempts that follow say the camera is gone. Only in the VM (it
+// takes the camera away): last, after the other vimc tests.
+TEST(LibcameraVimc, RemovedCameraIsAFaultNotACrash) {
+  REQUIRE_VIMC();
+  if (!expectVimc()) GTEST_SKIP() << "removes the vimc device: only in the test VM";
+  CameraConfig c = vimcConfig();
+  c.libcamera.lost_after_ms = 1500;
+  c.libcamera.reopen_every_ms = 200;
+  auto cam = make(c);
+  ASSERT_TRUE(cam->start()) << cam->error();
+  EXPECT_EQ(stream(cam.get(), 5).count, 5u);
+  ASSERT_TRUE(writeFile("/sys/bus/platform/drivers/vimc/unbind", "vimc.0"));
+  const std::int64_t t0 = gonio::base::monotonicNs();
+  Frame f;
+  FrameStatus s = FrameStatus::kOk;
+  while (s != FrameStatus::kError && gonio::base::monotonicNs() - t0 < 30'000'000'000)
+    s = cam->next(&f, milliseconds(500));
+  ASSERT_EQ(s, FrameStatus::kError);
+  std::printf("after %.1f s: %s\n", (gonio::base::monotonicNs() - t0) * 1e-9, cam->error().c_str());
+  const std::string e = cam->error();
+  EXPECT_NE(e.find("no frame for 1500 ms (a V4L2 device node is gone: removed)"), std::string::npos)
+      << e;
+  EXPECT_NE(e.find("reopening every 200 ms"), std::string::npos) << e;
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_EQ(cam->next(&f, milliseconds(100)), FrameStatus::kError);
+  std::printf("reopening: %s\n", cam->error().c_str());
+  // libcamera (no udevd) still lists the camera, held by the abandoned session
+  EXPECT_NE(cam->error().find("cannot acquire"), std::string::npos) << cam->error();
+  cam->stop();
 }
 
 bool hostHasCamera() { return !cameras().empty(); }

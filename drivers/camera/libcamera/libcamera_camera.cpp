@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <opencv2/imgproc.hpp>
 
@@ -122,6 +123,21 @@ bool startControls(const LibcameraConfig& c, const lc::ControlInfoMap& offered,
     controls->set(lc::controls::FrameDurationLimits, {us, us});
   }
   return true;
+}
+
+// Whether a V4L2 or media device node this process holds open was deleted
+// (its device went away): the link of the open file then ends in " (deleted)".
+bool aDeviceNodeVanished() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const auto& fd : fs::directory_iterator("/proc/self/fd", ec)) {
+    std::error_code e;
+    const std::string target = fs::read_symlink(fd.path(), e).string();
+    const bool node = target.rfind("/dev/video", 0) == 0 || target.rfind("/dev/media", 0) == 0 ||
+                      target.rfind("/dev/v4l-subdev", 0) == 0;
+    if (!e && node && target.ends_with(" (deleted)")) return true;
+  }
+  return false;
 }
 
 }  // namespace
@@ -316,11 +332,14 @@ bool LibcameraCamera::startStream(std::string* why) {
 // queued request (its callbacks included), so nothing touches the buffers
 // after it; the requests, mappings and buffers can then go.
 void LibcameraCamera::close() {
+  bool removed = false;
   {
     std::lock_guard lock(mu_);
     streaming_ = false;
+    removed = removed_;
   }
-  if (started_) camera_->stop();
+  if (started_ && !removed && aDeviceNodeVanished()) return abandon();
+  if (started_) camera_->stop();  // cancels what is queued: the callback counts it
   started_ = false;
   if (camera_) {
     camera_->requestCompleted.disconnect(this);
@@ -437,6 +456,30 @@ bool LibcameraCamera::convert(lc::Request* request, Frame* frame) {
   return true;
 }
 
+// libcamera 0.0.3 learns that a camera went away only from udevd (then
+// Camera::stop() is safe). Without udevd, stopping a camera whose device has
+// vanished aborts the process (an assertion in PipelineHandler::stop: the
+// buffers never come back), so such a session is left as it is, on purpose
+// never freed: a few buffers per removal, against a crash.
+void LibcameraCamera::abandon() {
+  camera_->requestCompleted.disconnect(this);
+  camera_->disconnected.disconnect(this);
+  for (auto& m : maps_) m.unmap();
+  maps_.clear();
+  struct Session {
+    std::shared_ptr<lc::Camera> camera;
+    std::unique_ptr<lc::FrameBufferAllocator> allocator;
+    std::vector<std::unique_ptr<lc::Request>> requests;
+    std::unique_ptr<lc::CameraConfiguration> config;
+  };
+  new Session{std::move(camera_), std::move(allocator_), std::move(requests_),
+              std::move(stream_config_)};
+  camera_.reset();
+  requests_.clear();
+  stream_ = nullptr;
+  started_ = acquired_ = false;
+}
+
 FrameStatus LibcameraCamera::lost(const std::string& why) {
   close();
   {
@@ -483,7 +526,8 @@ FrameStatus LibcameraCamera::next(Frame* frame, std::chrono::milliseconds timeou
   if (queue_.empty()) {
     lock.unlock();
     if (base::monotonicNs() - last_frame_mono_ns_ > config_.libcamera.lost_after_ms * kMsNs)
-      return lost("no frame for " + std::to_string(config_.libcamera.lost_after_ms) + " ms");
+      return lost("no frame for " + std::to_string(config_.libcamera.lost_after_ms) + " ms" +
+                  (aDeviceNodeVanished() ? " (a V4L2 device node is gone: removed)" : ""));
     return FrameStatus::kTimeout;
   }
   *frame = std::move(queue_.front());

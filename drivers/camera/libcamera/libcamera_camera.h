@@ -68,7 +68,8 @@ class LibcameraCamera final : public Camera {
   bool configure(std::string* why);
   bool allocate(std::string* why);
   bool startStream(std::string* why);
-  void close();  // stops (if streaming) and releases everything open() took
+  void close();    // stops (if streaming) and releases everything open() took
+  void abandon();  // close() for a camera whose device vanished unannounced
   bool connect(std::string* why);
   void onRequestCompleted(libcamera::Request* request);
   void onDisconnected();
