@@ -113,7 +113,14 @@ struct StreamResult {
   std::uint64_t count = 0;
   std::int64_t first_mono_ns = 0, last_mono_ns = 0, last_device_ns = 0;
   std::uint64_t last_sequence = 0;
+  std::vector<double> latency_ms;  // sensor timestamp to next() returning the frame
 };
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(p * (v.size() - 1))];
+}
 
 // Reads n frames, checking each: grey, the camera's size, timestamps strictly
 // increasing (device and monotonic), never in the future, sequence increasing.
@@ -140,7 +147,9 @@ StreamResult stream(LibcameraCamera* cam, int n, const StreamResult* before = nu
     EXPECT_GT(f.t_capture_mono_ns, r.last_mono_ns) << "frame " << r.count;
     // vimc's sensor timestamps are CLOCK_MONOTONIC: they are the capture time
     EXPECT_EQ(f.t_capture_mono_ns, f.t_device_ns);
-    EXPECT_LE(f.t_capture_mono_ns, gonio::base::monotonicNs());
+    const std::int64_t now = gonio::base::monotonicNs();
+    EXPECT_LE(f.t_capture_mono_ns, now);
+    r.latency_ms.push_back((now - f.t_capture_mono_ns) * 1e-6);
     if (r.count > 0) {
       EXPECT_GT(f.sequence, r.last_sequence);
     }
@@ -206,6 +215,11 @@ TEST(LibcameraVimc, Streams300GreyFramesWithoutLeakThenRestarts) {
   std::printf("300 frames in %.2f s (%.1f fps), %llu dropped, last sequence %llu\n", secs,
               299 / secs, static_cast<unsigned long long>(s.frames_dropped),
               static_cast<unsigned long long>(a.last_sequence));
+  std::printf("sensor timestamp to next(): median %.2f ms, p99 %.2f ms, max %.2f ms\n",
+              percentile(a.latency_ms, 0.5), percentile(a.latency_ms, 0.99),
+              percentile(a.latency_ms, 1.0));
+  for (size_t i = 0; i < a.latency_ms.size(); ++i)
+    if (a.latency_ms[i] > 500) std::printf("  frame %zu: %.0f ms\n", i, a.latency_ms[i]);
   EXPECT_EQ(s.frames_delivered, 300u);
   // every sequence number skipped between the delivered frames was counted
   EXPECT_LE(a.last_sequence + 1 - 300, s.frames_dropped);

@@ -461,21 +461,22 @@ bool LibcameraCamera::convert(lc::Request* request, Frame* frame) {
 // vanished aborts the process (an assertion in PipelineHandler::stop: the
 // buffers never come back), so such a session is left as it is, on purpose
 // never freed: a few buffers per removal, against a crash.
+// The mappings stay too: a completion already under way may still read them.
 void LibcameraCamera::abandon() {
   camera_->requestCompleted.disconnect(this);
   camera_->disconnected.disconnect(this);
-  for (auto& m : maps_) m.unmap();
-  maps_.clear();
   struct Session {
     std::shared_ptr<lc::Camera> camera;
     std::unique_ptr<lc::FrameBufferAllocator> allocator;
     std::vector<std::unique_ptr<lc::Request>> requests;
     std::unique_ptr<lc::CameraConfiguration> config;
+    std::vector<Mapping> maps;
   };
   new Session{std::move(camera_), std::move(allocator_), std::move(requests_),
-              std::move(stream_config_)};
+              std::move(stream_config_), std::move(maps_)};
   camera_.reset();
   requests_.clear();
+  maps_.clear();
   stream_ = nullptr;
   started_ = acquired_ = false;
 }
