@@ -9,7 +9,7 @@ if(NOT GONIO_HAVE_LIBCAMERA)
   return()
 endif()
 add_executable(libcamera_camera_test libcamera_camera_test.cpp)
-target_link_libraries(libcamera_camera_test PRIVATE gonio::camera GTest::gtest)
+target_link_libraries(libcamera_camera_test PRIVATE gonio::camera gonio::daemon GTest::gtest)
 target_include_directories(libcamera_camera_test PRIVATE ${PROJECT_SOURCE_DIR}/drivers/camera)
 add_test(NAME libcamera.host
   COMMAND libcamera_camera_test --gtest_filter=LibcameraHost.*:LibcameraConfigTest.*)

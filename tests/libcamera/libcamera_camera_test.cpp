@@ -11,16 +11,20 @@
 #include "libcamera/libcamera_camera.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <opencv2/core.hpp>
 #include <thread>
 
 #include "gonio/base/clock.h"
 #include "gonio/camera/factory.h"
+#include "gonio/daemon/config.h"
 
 using namespace gonio::camera;
 using std::chrono::milliseconds;
@@ -351,6 +355,45 @@ TEST(LibcameraConfigTest, ValidateNamesWhatIsWrong) {
                         "buffers must be", "exposure_us"})
     EXPECT_NE(e.find(w), std::string::npos) << w << " in: " << e;
   EXPECT_TRUE(backendBuilt("libcamera"));
+}
+
+// goniod's reader (daemon/src/config.cpp) maps every key of the libcamera
+// block, and a bad value is refused naming it.
+TEST(LibcameraConfigTest, GoniodReadsTheLibcameraKeys) {
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("gonio-libcamera-" + std::to_string(::getpid()) + ".yaml"))
+                               .string();
+  auto load = [&](const std::string& format) {
+    std::ofstream(path) << "axes:\n  - name: rudder\n    calibration: c.yaml\n    camera:\n"
+                           "      backend: libcamera\n      libcamera:\n"
+                           "        device: \"platform/vimc.0 Sensor B\"\n        role: video\n"
+                           "        pixel_format: "
+                        << format
+                        << "\n        width: 640\n        height: 480\n"
+                           "        exposure_us: 8000\n        gain: 2.5\n        frame_rate: 25\n"
+                           "        buffers: 6\n        lost_after_ms: 2000\n"
+                           "        reopen_every_ms: 500\n";
+    return gonio::daemon::loadConfig(path);
+  };
+  auto c = load("NV12");
+  std::filesystem::remove(path);
+  ASSERT_TRUE(c.ok()) << c.error();
+  const LibcameraConfig& l = c->axes.at(0).camera.libcamera;
+  EXPECT_EQ(l.device, kVimc);
+  EXPECT_EQ(l.role, "video");
+  EXPECT_EQ(l.pixel_format, "NV12");
+  EXPECT_EQ(l.width, 640);
+  EXPECT_EQ(l.height, 480);
+  EXPECT_EQ(l.exposure_us, 8000);
+  EXPECT_EQ(l.gain, 2.5);
+  EXPECT_EQ(l.frame_rate, 25);
+  EXPECT_EQ(l.buffers, 6);
+  EXPECT_EQ(l.lost_after_ms, 2000);
+  EXPECT_EQ(l.reopen_every_ms, 500);
+  auto bad = load("H264");
+  std::filesystem::remove(path);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("pixel_format 'H264'"), std::string::npos) << bad.error();
 }
 
 }  // namespace
