@@ -9,8 +9,10 @@
 #include <filesystem>
 #include <map>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 
 #include "gonio/base/clock.h"
+#include "libcamera_internal.h"
 
 namespace gonio::camera {
 
@@ -22,9 +24,11 @@ constexpr std::int64_t kMsNs = 1000000;
 
 std::string errnoText(int negative_errno) { return std::strerror(-negative_errno); }
 
+}  // namespace
+
 // libcamera allows one CameraManager per process: every LibcameraCamera and
 // listLibcameraCameras share this one, started on first use and stopped at exit.
-lc::CameraManager* manager(std::string* why) {
+lc::CameraManager* libcameraManager(std::string* why) {
   static std::mutex mu;
   static std::unique_ptr<lc::CameraManager> cm;
   std::lock_guard lock(mu);
@@ -38,6 +42,8 @@ lc::CameraManager* manager(std::string* why) {
   cm = std::move(m);
   return cm.get();
 }
+
+namespace {
 
 // How a pixel format's first plane becomes grey: bytes per pixel, and the
 // OpenCV conversion (-1: the plane is grey already: R8, or the Y plane of a
@@ -72,6 +78,12 @@ const std::map<std::uint32_t, GreyConversion>& conversions() {
   };
   return kTable;
 }
+
+}  // namespace
+
+bool libcameraConvertsToGrey(std::uint32_t fourcc) { return conversions().count(fourcc) > 0; }
+
+namespace {
 
 lc::StreamRole role(const std::string& name) {
   if (name == "video") return lc::StreamRole::VideoRecording;
@@ -205,7 +217,7 @@ LibcameraCamera::RequestCounts LibcameraCamera::requestCounts() const {
 }
 
 bool LibcameraCamera::open(std::string* why) {
-  lc::CameraManager* cm = manager(why);
+  lc::CameraManager* cm = libcameraManager(why);
   if (cm == nullptr) return false;
   const std::string& id = config_.libcamera.device;
   if (id.empty()) {
@@ -315,7 +327,10 @@ bool LibcameraCamera::startStream(std::string* why) {
     return false;
   }
   started_ = true;
-  last_frame_mono_ns_ = base::monotonicNs();
+  {
+    std::lock_guard lock(mu_);
+    last_frame_mono_ns_ = base::monotonicNs();
+  }
   for (auto& request : requests_) {
     std::lock_guard lock(mu_);
     const int q = camera_->queueRequest(request.get());
@@ -386,7 +401,10 @@ void LibcameraCamera::stop() {
   queue_.clear();
 }
 
-// libcamera's thread: convert, queue the frame, give the request back.
+// libcamera's thread: convert, queue the frame, give the request back. A
+// request cancelled while streaming (the pipeline could not queue its buffer)
+// is not queued again, which would spin on a failing device: if none is left,
+// no frame comes for lost_after_ms and next() reopens the camera.
 void LibcameraCamera::onRequestCompleted(lc::Request* request) {
   std::unique_lock lock(mu_);
   if (request->status() == lc::Request::RequestCancelled) {
@@ -427,6 +445,7 @@ void LibcameraCamera::push(Frame&& frame) {
     ++dropped_;
   }
   queue_.push_back(std::move(frame));
+  last_frame_mono_ns_ = base::monotonicNs();
   cv_.notify_all();
 }
 
@@ -437,6 +456,15 @@ bool LibcameraCamera::convert(lc::Request* request, Frame* frame) {
   const GreyConversion& g = conversions().at(fourcc_);
   const Mapping& m = maps_.at(request->cookie());
   const unsigned stride = stride_ > 0 ? stride_ : static_cast<unsigned>(width_ * g.bytes);
+  const size_t need = static_cast<size_t>(stride) * (height_ - 1) + width_ * g.bytes;
+  if (buffer->planes().empty() || buffer->planes()[0].length < need) {
+    setError(name() + ": a frame buffer of " +
+             std::to_string(buffer->planes().empty() ? 0 : buffer->planes()[0].length) +
+             " bytes holds no " + std::to_string(width_) + "x" + std::to_string(height_) + " " +
+             pixel_format_ + " image; dropped");
+    ++dropped_;
+    return false;
+  }
   const cv::Mat raw(height_, width_, CV_8UC(g.bytes), const_cast<std::uint8_t*>(m.planes.at(0)),
                     stride);
   if (g.code < 0)
@@ -494,11 +522,15 @@ FrameStatus LibcameraCamera::lost(const std::string& why) {
   return FrameStatus::kError;
 }
 
-FrameStatus LibcameraCamera::tryReopen() {
-  const std::int64_t now = base::monotonicNs();
-  if (now - last_reopen_mono_ns_ < config_.libcamera.reopen_every_ms * kMsNs)
-    return FrameStatus::kError;
-  last_reopen_mono_ns_ = now;
+// Waits (within the timeout) for the next attempt, so a caller looping on
+// next() does not spin while the camera is away.
+FrameStatus LibcameraCamera::tryReopen(std::chrono::milliseconds timeout) {
+  const std::int64_t due = last_reopen_mono_ns_ + config_.libcamera.reopen_every_ms * kMsNs;
+  const std::int64_t wait =
+      std::min<std::int64_t>(due - base::monotonicNs(), timeout.count() * kMsNs);
+  if (wait > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
+  if (base::monotonicNs() < due) return FrameStatus::kError;
+  last_reopen_mono_ns_ = base::monotonicNs();
   std::string why;
   if (!connect(&why)) {
     setError(name() + ": " + why + "; reopening every " +
@@ -517,7 +549,7 @@ FrameStatus LibcameraCamera::next(Frame* frame, std::chrono::milliseconds timeou
     if (error().empty()) setError(name() + ": not started");
     return FrameStatus::kError;
   }
-  if (!connected_) return tryReopen();
+  if (!connected_) return tryReopen(timeout);
   std::unique_lock lock(mu_);
   cv_.wait_for(lock, timeout, [this] { return !queue_.empty() || removed_; });
   if (removed_) {
@@ -525,67 +557,17 @@ FrameStatus LibcameraCamera::next(Frame* frame, std::chrono::milliseconds timeou
     return lost("the camera was removed");
   }
   if (queue_.empty()) {
+    const std::int64_t since = base::monotonicNs() - last_frame_mono_ns_;
     lock.unlock();
-    if (base::monotonicNs() - last_frame_mono_ns_ > config_.libcamera.lost_after_ms * kMsNs)
+    if (since > config_.libcamera.lost_after_ms * kMsNs)
       return lost("no frame for " + std::to_string(config_.libcamera.lost_after_ms) + " ms" +
                   (aDeviceNodeVanished() ? " (a V4L2 device node is gone: removed)" : ""));
     return FrameStatus::kTimeout;
   }
   *frame = std::move(queue_.front());
   queue_.pop_front();
-  last_frame_mono_ns_ = base::monotonicNs();
   ++delivered_;
   return FrameStatus::kOk;
-}
-
-namespace {
-
-// The modes of a camera's viewfinder stream (formats gonio converts, each
-// with its listed sizes), and its frame-rate range if it reports one.
-std::vector<CameraMode> modes(lc::Camera& camera) {
-  std::vector<CameraMode> out;
-  const auto config = camera.generateConfiguration({lc::StreamRole::Viewfinder});
-  if (!config || config->empty()) return out;
-  double min_fps = 0, max_fps = 0;
-  const auto limits = camera.controls().find(&lc::controls::FrameDurationLimits);
-  if (limits != camera.controls().end()) {
-    const auto min_us = limits->second.min().get<std::int64_t>();
-    const auto max_us = limits->second.max().get<std::int64_t>();
-    if (max_us > 0) min_fps = 1e6 / static_cast<double>(max_us);
-    if (min_us > 0) max_fps = 1e6 / static_cast<double>(min_us);
-  }
-  const lc::StreamFormats& formats = config->at(0).formats();
-  for (const lc::PixelFormat& f : formats.pixelformats()) {
-    if (conversions().count(f.fourcc()) == 0) continue;
-    std::vector<lc::Size> sizes = formats.sizes(f);
-    if (sizes.empty()) sizes.push_back(formats.range(f).max);
-    for (const lc::Size& s : sizes)
-      out.push_back(
-          {f.toString(), static_cast<int>(s.width), static_cast<int>(s.height), min_fps, max_fps});
-  }
-  return out;
-}
-
-}  // namespace
-
-bool listLibcameraCameras(std::vector<CameraInfo>* cameras, std::string* why) {
-  std::string problem;
-  lc::CameraManager* cm = manager(&problem);
-  if (cm == nullptr) {
-    if (why) *why = problem;
-    return false;
-  }
-  for (const auto& camera : cm->cameras()) {
-    CameraInfo info;
-    info.backend = "libcamera";
-    info.device = camera->id();
-    info.address = camera->id();
-    const auto model = camera->properties().get(lc::properties::Model);
-    info.model = model ? *model : camera->id();
-    info.modes = modes(*camera);
-    cameras->push_back(std::move(info));
-  }
-  return true;
 }
 
 }  // namespace gonio::camera

@@ -77,7 +77,7 @@ class LibcameraCamera final : public Camera {
   bool convert(libcamera::Request* request, Frame* frame);
   void push(Frame&& frame);
   FrameStatus lost(const std::string& why);
-  FrameStatus tryReopen();
+  FrameStatus tryReopen(std::chrono::milliseconds timeout);
   void setError(const std::string& e);
   std::string name() const;
 
@@ -104,8 +104,9 @@ class LibcameraCamera final : public Camera {
   std::deque<Frame> queue_;  // converted frames waiting for next()
   bool have_sequence_ = false;
   std::uint32_t last_sensor_sequence_ = 0;
-  std::uint64_t sequence_ = 0;  // the next frame's, if no gap
-  std::int64_t last_frame_mono_ns_ = 0, last_reopen_mono_ns_ = 0;
+  std::uint64_t sequence_ = 0;            // the next frame's, if no gap
+  std::int64_t last_frame_mono_ns_ = 0;   // when the last frame arrived
+  std::int64_t last_reopen_mono_ns_ = 0;  // next()'s thread only
   RequestCounts counts_;
   std::atomic<std::uint64_t> delivered_{0}, dropped_{0};
   mutable std::mutex error_mu_;
