@@ -240,7 +240,9 @@ TEST(LibcameraVimc, Streams300GreyFramesWithoutLeakThenRestarts) {
 
 TEST(LibcameraVimc, Rgb888GivesTheSameGrey) {
   REQUIRE_VIMC();
-  auto cam = make(vimcConfig("RGB888"));
+  CameraConfig c = vimcConfig("RGB888");
+  c.libcamera.role = "video";  // StreamRole::VideoRecording; vimc treats every role alike
+  auto cam = make(c);
   ASSERT_TRUE(cam->start()) << cam->error();
   EXPECT_EQ(cam->pixelFormat(), "RGB888");
   const StreamResult r = stream(cam.get(), 10);

@@ -22,12 +22,16 @@ tool=$1; shift
 skip() { echo "SKIP: $*"; exit 77; }
 [ -x "$tool" ] || skip "VM runner $tool not found"
 why=$("$tool" --check vimc) || skip "$why (run $tool --setup once, as root)"
+# libcamera's vimc pipeline makes no camera without its IPA module
+ls /usr/lib/*/libcamera/ipa_vimc.so > /dev/null 2>&1 ||
+  skip "libcamera's vimc IPA module is not installed (apt-get install libcamera-ipa)"
 export VM_TIMEOUT=${VM_TIMEOUT:-480} VM_MODULES=vimc VM_VCAN=
 out=$(mktemp); trap 'rm -f "$out"' EXIT
 "$tool" -- "$(realpath "$0")" --in-vm "$@" 2>&1 | tee "$out"
 rc=${PIPESTATUS[0]}
 case $rc in
-  124) skip "the VM timed out after ${VM_TIMEOUT}s" ;;
+  # the VM booted (--check), so a timeout is the test hanging: a failure
+  124) echo "FAIL: the test did not end within VM_TIMEOUT=${VM_TIMEOUT}s"; exit 1 ;;
   125) skip "the VM could not run the test ($(grep -m1 'run-in-vm:' "$out"))" ;;
 esac
 exit "$rc"
