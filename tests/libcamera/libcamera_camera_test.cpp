@@ -204,11 +204,31 @@ TEST(LibcameraVimc, ListsSensorBWithItsModes) {
   }
 }
 
-// 300 frames (about 11 s at vimc's ~27 fps under emulation), then a restart.
+// Open file descriptors (the frame buffers' dmabufs among them) and mappings.
+size_t openFds() {
+  size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/fd")) n += !e.path().empty();
+  return n;
+}
+size_t dmabufMappings() {
+  std::ifstream maps("/proc/self/maps");
+  size_t n = 0;
+  for (std::string line; std::getline(maps, line);) n += line.find("/dmabuf:") != std::string::npos;
+  return n;
+}
+
+// 300 frames (about 11 s at vimc's ~27 fps under emulation), then a restart;
+// at the end every buffer's file descriptor and mapping is gone again (counted
+// after a first start and stop: libcamera opens an eventfd of its own then).
 TEST(LibcameraVimc, Streams300GreyFramesWithoutLeakThenRestarts) {
   REQUIRE_VIMC();
   auto cam = make(vimcConfig(""));  // the first format gonio converts: BGR888 on vimc
   ASSERT_TRUE(cam->start()) << cam->error();
+  cam->stop();
+  const size_t fds = openFds(), maps = dmabufMappings();
+  ASSERT_TRUE(cam->start()) << cam->error();
+  EXPECT_GT(openFds(), fds) << "the frame buffers are dmabufs";
+  EXPECT_GT(dmabufMappings(), maps) << "the frame buffers are mapped";
   EXPECT_EQ(cam->pixelFormat(), "BGR888");
   std::printf("streaming %s %dx%d\n", cam->pixelFormat().c_str(), cam->width(), cam->height());
   const StreamResult a = stream(cam.get(), 300);
@@ -236,6 +256,9 @@ TEST(LibcameraVimc, Streams300GreyFramesWithoutLeakThenRestarts) {
   cam->stop();
   expectNoLeak(*cam, 20);
   EXPECT_GT(b.last_sequence, a.last_sequence) << "Frame::sequence goes on across a restart";
+  cam.reset();
+  EXPECT_EQ(openFds(), fds);
+  EXPECT_EQ(dmabufMappings(), maps);
 }
 
 TEST(LibcameraVimc, Rgb888GivesTheSameGrey) {
