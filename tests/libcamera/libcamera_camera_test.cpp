@@ -275,6 +275,27 @@ TEST(LibcameraVimc, Rgb888GivesTheSameGrey) {
   expectNoLeak(*cam, 10);
 }
 
+// goniod's acquisition thread asks with a 50 ms timeout, shorter than a
+// frame time under emulation: timeouts, never an error.
+TEST(LibcameraVimc, ShortTimeoutsAreTimeoutsNotErrors) {
+  REQUIRE_VIMC();
+  auto cam = make(vimcConfig());
+  ASSERT_TRUE(cam->start()) << cam->error();
+  int ok = 0, timeouts = 0, errors = 0;
+  Frame f;
+  const std::int64_t end = gonio::base::monotonicNs() + 5'000'000'000;
+  while (gonio::base::monotonicNs() < end) {
+    const FrameStatus s = cam->next(&f, milliseconds(50));
+    ok += s == FrameStatus::kOk;
+    timeouts += s == FrameStatus::kTimeout;
+    if (s == FrameStatus::kError && errors++ < 3) ADD_FAILURE() << cam->error();
+  }
+  cam->stop();
+  std::printf("5 s of next(50 ms): %d frames, %d timeouts, %d errors\n", ok, timeouts, errors);
+  EXPECT_GT(ok, 10);
+  EXPECT_EQ(errors, 0);
+}
+
 void expectStartFails(const CameraConfig& c, const std::vector<std::string>& words) {
   auto cam = make(c);
   EXPECT_FALSE(cam->start());
