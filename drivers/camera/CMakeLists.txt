@@ -1,7 +1,8 @@
-# gonio::camera — the Camera interface, its config and factory, and the
-# file-backed backends (file/: image folder, video file, synthetic scene).
-# aravis/ (GigE Vision / USB3 Vision through Aravis 0.8) is built when found
-# (WITH_ARAVIS below); v4l2/ and libcamera/ will sit beside it.
+# gonio::camera — the Camera interface, its config, factory, discovery and
+# --camera spec, and the file-backed backends (file/: image folder, video
+# file, synthetic scene). aravis/ (GigE Vision / USB3 Vision, Aravis 0.8),
+# v4l2/ (kernel V4L2) and libcamera/ (libcamera 0.0.3) are each built when
+# their library or header is found (WITH_ARAVIS, WITH_V4L2, WITH_LIBCAMERA).
 # gonio::vision is linked because the synthetic scene's config carries the
 # vision truth types and file/synthetic_camera.cpp renders with it; nothing
 # else here uses it.
@@ -72,4 +73,29 @@ if(GONIO_HAVE_V4L2)
     v4l2/v4l2_util.cpp v4l2/jpeg_grey.cpp)
   target_compile_definitions(gonio_camera PRIVATE GONIO_WITH_V4L2)
   target_link_libraries(gonio_camera PRIVATE JPEG::JPEG)
+endif()
+
+# libcamera/: Raspberry Pi-class cameras through libcamera 0.0.3 (pkg-config
+# libcamera; Debian: libcamera-dev, plus libcamera-ipa at run time for the
+# pipelines' IPA modules). AUTO builds it when found.
+set(WITH_LIBCAMERA AUTO CACHE STRING "Build the libcamera camera backend (ON, OFF, AUTO)")
+set_property(CACHE WITH_LIBCAMERA PROPERTY STRINGS ON OFF AUTO)
+set(GONIO_HAVE_LIBCAMERA OFF)
+if(NOT WITH_LIBCAMERA STREQUAL "OFF")
+  find_package(PkgConfig)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(LIBCAMERA IMPORTED_TARGET GLOBAL libcamera)
+  endif()
+  if(LIBCAMERA_FOUND)
+    set(GONIO_HAVE_LIBCAMERA ON)
+  elseif(WITH_LIBCAMERA STREQUAL "ON")
+    message(FATAL_ERROR "WITH_LIBCAMERA=ON but pkg-config finds no libcamera (apt install libcamera-dev)")
+  endif()
+endif()
+set(GONIO_HAVE_LIBCAMERA ${GONIO_HAVE_LIBCAMERA} CACHE INTERNAL "the libcamera backend is built")
+message(STATUS "gonio: libcamera camera backend: ${GONIO_HAVE_LIBCAMERA}")
+if(GONIO_HAVE_LIBCAMERA)
+  target_sources(gonio_camera PRIVATE libcamera/libcamera_camera.cpp libcamera/libcamera_list.cpp)
+  target_compile_definitions(gonio_camera PRIVATE GONIO_WITH_LIBCAMERA)
+  target_link_libraries(gonio_camera PRIVATE PkgConfig::LIBCAMERA)
 endif()

@@ -164,7 +164,9 @@ TEST(StateStore, StartUpWithNothingToTrustIsMarkedUntrusted) {
     EXPECT_EQ(start.state.direction, -1);
     EXPECT_NE(start.note.find("tare_deg"), std::string::npos) << start.note;
     EXPECT_NE(start.note.find("no angle until"), std::string::npos) << start.note;
-    if (with_bad_backup) EXPECT_NE(start.note.find("enabled"), std::string::npos) << start.note;
+    if (with_bad_backup) {
+      EXPECT_NE(start.note.find("enabled"), std::string::npos) << start.note;
+    }
   }
 }
 

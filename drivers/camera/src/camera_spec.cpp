@@ -188,6 +188,16 @@ const std::vector<KeyRow>& keyTable() {
       GONIO_KEY("v4l2.reopen_every_ms", config.v4l2.reopen_every_ms),
       // camera.libcamera.*
       GONIO_KEY("libcamera.device", config.libcamera.device),
+      GONIO_KEY("libcamera.role", config.libcamera.role),
+      GONIO_KEY("libcamera.pixel_format", config.libcamera.pixel_format),
+      GONIO_KEY("libcamera.width", config.libcamera.width),
+      GONIO_KEY("libcamera.height", config.libcamera.height),
+      GONIO_KEY("libcamera.exposure_us", config.libcamera.exposure_us),
+      GONIO_KEY("libcamera.gain", config.libcamera.gain),
+      GONIO_KEY("libcamera.frame_rate", config.libcamera.frame_rate),
+      GONIO_KEY("libcamera.buffers", config.libcamera.buffers),
+      GONIO_KEY("libcamera.lost_after_ms", config.libcamera.lost_after_ms),
+      GONIO_KEY("libcamera.reopen_every_ms", config.libcamera.reopen_every_ms),
   };
   return rows;
 }
