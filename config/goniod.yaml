@@ -45,8 +45,10 @@ axes:
       #   backend: aravis
       #   aravis:
       #     device: 192.168.1.20                  # IP address (opened directly), or id / serial
-      #                                           # (found by a discovery broadcast); empty: the first
-      #     pixel_format: Mono8                   # Mono8 | Mono10 | Mono12 | Mono16 (reduced to 8 bit)
+      #                                           # (found by a discovery broadcast; `gonio cameras`
+      #                                           # lists them); empty: the first
+      #     pixel_format: Mono8                   # Mono8 | Mono10 | Mono12 | Mono16 (reduced to 8 bit:
+      #                                           # the vision core takes 8-bit frames)
       #                                           # | BayerRG8 | BayerGR8 | BayerGB8 | BayerBG8 (to grey)
       #     offset_x: 0                           # region; width/height 0: the camera's own
       #     offset_y: 0
@@ -55,6 +57,14 @@ axes:
       #     exposure_us: 0                        # > 0: set; else the camera's own
       #     gain: -1                              # >= 0: set
       #     frame_rate: 0                         # > 0: set (free running)
+      #     trigger: free                         # free (at frame_rate) | software (goniod fires
+      #                                           # TriggerSoftware for each frame it wants) | an
+      #                                           # input line: Line0, Line1, ... (rising edge)
+      #     packet_size: 0                        # GigE: 0 negotiates the largest packet the path
+      #                                           # passes (jumbo frames need MTU 9000); > 0: bytes
+      #     socket_buffer_bytes: 0                # GigE: 0 system default; > 0 receive buffer
+      #                                           # (raise net.core.rmem_max to go above it)
+      #     packet_resend: true                   # GigE: ask the camera again for lost packets
       #     buffers: 8                            # stream buffer pool depth (1 to 64)
       #     lost_after_ms: 3000                   # no frame this long: camera fault, then reopen
       #     reopen_every_ms: 1000                 # reopen attempts at most this often

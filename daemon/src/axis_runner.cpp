@@ -64,17 +64,34 @@ AxisRunner::AxisRunner(int index, AxisConfig config, std::unique_ptr<camera::Cam
 
 AxisRunner::~AxisRunner() { stop(); }
 
+// A camera that does not start (absent, unplugged, still booting) leaves the
+// axis in camera fault while the acquisition thread retries every second; it
+// comes up when the camera appears, without restarting goniod.
 bool AxisRunner::start(std::string* why) {
-  if (!camera_->start()) {
+  const bool started = camera_->start();
+  if (!started) {
     if (why) *why = camera_->error();
     camera_state_ = CameraState::kFailed;
     std::lock_guard lock(mu_);
     camera_error_ = camera_->error();
-    return false;
   }
-  acq_thread_ = std::thread([this] { acquire(); });
+  acq_thread_ = std::thread([this, started] {
+    if (started || startCamera()) acquire();
+  });
   meas_thread_ = std::thread([this] { measure(); });
-  return true;
+  return started;
+}
+
+bool AxisRunner::startCamera() {
+  std::unique_lock lock(mu_);
+  while (!cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stop_.load(); })) {
+    lock.unlock();
+    const bool started = camera_->start();
+    lock.lock();
+    if (started) return true;
+    camera_error_ = camera_->error();
+  }
+  return false;
 }
 
 void AxisRunner::stop() {

@@ -143,6 +143,10 @@ void readAravis(Section a, camera::AravisConfig* ac) {
   a.get("exposure_us", &ac->exposure_us);
   a.get("gain", &ac->gain);
   a.get("frame_rate", &ac->frame_rate);
+  a.get("trigger", &ac->trigger);
+  a.get("packet_size", &ac->packet_size);
+  a.get("socket_buffer_bytes", &ac->socket_buffer_bytes);
+  a.get("packet_resend", &ac->packet_resend);
   a.get("buffers", &ac->buffers);
   a.get("lost_after_ms", &ac->lost_after_ms);
   a.get("reopen_every_ms", &ac->reopen_every_ms);

@@ -234,7 +234,8 @@ void Daemon::startAxes() {
   for (auto& r : axes_) {
     std::string why;
     if (!r->start(&why))
-      logLine("axis " + r->config().name + ": camera: " + why + " (camera fault)");
+      logLine("axis " + r->config().name + ": camera: " + why +
+              " (camera fault; retrying every second)");
   }
 }
 

@@ -1,6 +1,11 @@
 // AravisCamera against Aravis' own fake GigE Vision camera, run in this process
-// on 127.0.0.1: the driver talks real GVCP/GVSP over loopback. The camera is
-// opened by address, so Aravis sends no discovery broadcast.
+// on 127.0.0.1: the driver talks real GVCP/GVSP over loopback. The process runs
+// in a network namespace of its own where permitted (loopback only), so a
+// discovery broadcast stays inside it and no other process' fake camera (ctest
+// -j runs these tests at once) shares GVCP port 3956 with ours: two fake
+// cameras on one port made a test talk to the other's camera, and fail.
+// Without a namespace, cameras are opened by address (no broadcast) and ctest
+// serialises these tests (RESOURCE_LOCK aravis_gvcp_port).
 #include <arv.h>
 #include <gtest/gtest.h>
 
@@ -17,6 +22,7 @@
 #include "gonio/camera/factory.h"
 #include "gonio/vision/frame_measurer.h"
 #include "gonio/vision/render.h"
+#include "private_network.h"
 
 using namespace gonio::camera;
 using std::chrono::milliseconds;
@@ -25,11 +31,25 @@ namespace {
 
 using gonio::base::kDeg;
 
+// Before main, while the process has one thread: every thread started later
+// (Aravis', the fake camera's) is in the namespace too.
+std::string private_network_why;
+const bool kPrivateNetwork = gonio::test::enterPrivateNetwork(&private_network_why);
+
 // The fake camera and the image it sends (copied into every frame it fills).
 class FakeGigECamera {
  public:
   ~FakeGigECamera() { stop(); }
   bool start() {
+    // The fake camera does not report a failed bind; the driver would then
+    // reach whichever camera holds the port.
+    if (gonio::test::gvcpPortTaken("127.0.0.1")) {
+      ADD_FAILURE() << "GVCP port 3956 on 127.0.0.1 is held by another process ("
+                    << (kPrivateNetwork ? "in our own network namespace?!"
+                                        : "no private namespace: " + private_network_why)
+                    << ")";
+      return false;
+    }
     gv_ = arv_gv_fake_camera_new("127.0.0.1", "GONIO01");
     if (gv_ == nullptr || !arv_gv_fake_camera_is_running(gv_)) return false;
     arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(gv_), fill, this);

@@ -24,3 +24,11 @@ if(TARGET gonio::daemon)
     gonio_add_test(daemon_${n} SOURCES ${src} LIBS gonio::daemon PREFIX daemon.)
   endforeach()
 endif()
+
+# goniod through Aravis' fake GigE Vision camera (tests/tools/fake_gige_camera), in a private
+# network namespace when unshare is permitted; skips when Aravis is not built.
+add_test(NAME daemon_goniod_aravis_e2e
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_goniod_aravis_e2e.py)
+set_tests_properties(daemon_goniod_aravis_e2e PROPERTIES
+  ENVIRONMENT "GONIO_SOURCE_DIR=${PROJECT_SOURCE_DIR};GONIO_BINARY_DIR=${PROJECT_BINARY_DIR};GONIO_HAVE_ARAVIS=${GONIO_HAVE_ARAVIS}"
+  TIMEOUT 180 SKIP_RETURN_CODE 77 RESOURCE_LOCK aravis_gvcp_port)

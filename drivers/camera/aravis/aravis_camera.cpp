@@ -105,20 +105,36 @@ void AravisCamera::onControlLost(void*, void* self) {
   static_cast<AravisCamera*>(self)->control_lost_ = true;
 }
 
-bool AravisCamera::open(std::string* why) {
+// Aravis opens an address, an id, "Vendor-Serial", a user id or a MAC; a bare
+// serial is looked up in a discovery's list.
+ArvCamera* openCamera(const std::string& device, std::string* why) {
   GError* e = nullptr;
-  const char* id = config_.aravis.device.empty() ? nullptr : config_.aravis.device.c_str();
-  camera_ = arv_camera_new(id, &e);
-  if (camera_ == nullptr) {
-    *why = "cannot open: " + (e ? message(&e) : std::string("no such camera"));
-    return false;
+  ArvCamera* c = arv_camera_new(device.empty() ? nullptr : device.c_str(), &e);
+  if (c != nullptr) return c;
+  *why = "cannot open: " + (e ? message(&e) : std::string("no such camera"));
+  if (device.empty()) return nullptr;
+  arv_update_device_list();
+  for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
+    const char* serial = arv_get_device_serial_nbr(i);
+    if (serial == nullptr || device != serial) continue;
+    c = arv_camera_new(arv_get_device_id(i), &e);
+    if (c == nullptr) *why = "cannot open serial " + device + ": " + message(&e);
+    return c;
   }
-  control_lost_ = false;
-  g_signal_connect(arv_camera_get_device(camera_), "control-lost", G_CALLBACK(onControlLost), this);
-  return configure(why) && startStream(why);
+  return nullptr;
 }
 
-bool AravisCamera::configure(std::string* why) {
+bool AravisCamera::open(std::string* why) {
+  camera_ = openCamera(config_.aravis.device, why);
+  if (camera_ == nullptr) return false;
+  why->clear();
+  control_lost_ = false;
+  g_signal_connect(arv_camera_get_device(camera_), "control-lost", G_CALLBACK(onControlLost), this);
+  return configureImage(why) && configureAcquisition(why) && configureTransport(why) &&
+         startStream(why);
+}
+
+bool AravisCamera::configureImage(std::string* why) {
   const AravisConfig& a = config_.aravis;
   GError* e = nullptr;
   std::string step = "pixel_format " + a.pixel_format;
@@ -126,22 +142,6 @@ bool AravisCamera::configure(std::string* why) {
   if (!e && a.width > 0 && a.height > 0) {
     step = "region";
     arv_camera_set_region(camera_, a.offset_x, a.offset_y, a.width, a.height, &e);
-  }
-  if (!e && a.exposure_us > 0) {
-    step = "exposure_us";
-    arv_camera_set_exposure_time(camera_, a.exposure_us, &e);
-  }
-  if (!e && a.gain >= 0) {
-    step = "gain";
-    arv_camera_set_gain(camera_, a.gain, &e);
-  }
-  if (!e && a.frame_rate > 0) {
-    step = "frame_rate";
-    arv_camera_set_frame_rate(camera_, a.frame_rate, &e);
-  }
-  if (!e) {
-    step = "acquisition mode";
-    arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &e);
   }
   if (!e) {
     step = "region";
@@ -151,7 +151,48 @@ bool AravisCamera::configure(std::string* why) {
     height_ = h;
   }
   if (e) *why = "cannot set " + step + ": " + message(&e);
-  return *why == "";
+  return why->empty();
+}
+
+bool AravisCamera::configureAcquisition(std::string* why) {
+  const AravisConfig& a = config_.aravis;
+  GError* e = nullptr;
+  std::string step = "trigger " + a.trigger;
+  // Before the frame rate: arv_camera_set_trigger turns AcquisitionFrameRateEnable off.
+  if (a.trigger == "free")
+    arv_camera_clear_triggers(camera_, &e);
+  else
+    arv_camera_set_trigger(camera_, a.trigger == "software" ? "Software" : a.trigger.c_str(), &e);
+  if (!e && a.exposure_us > 0) {
+    step = "exposure_us";
+    arv_camera_set_exposure_time(camera_, a.exposure_us, &e);
+  }
+  if (!e && a.gain >= 0) {
+    step = "gain";
+    arv_camera_set_gain(camera_, a.gain, &e);
+  }
+  if (!e && a.frame_rate > 0 && a.trigger == "free") {
+    step = "frame_rate";
+    arv_camera_set_frame_rate(camera_, a.frame_rate, &e);
+  }
+  if (!e) {
+    step = "acquisition mode";
+    arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &e);
+  }
+  if (e) *why = "cannot set " + step + ": " + message(&e);
+  return why->empty();
+}
+
+// GigE Vision's packet size (the stream's packets must fit the path's MTU).
+bool AravisCamera::configureTransport(std::string* why) {
+  if (!arv_camera_is_gv_device(camera_)) return true;
+  GError* e = nullptr;
+  if (config_.aravis.packet_size > 0)
+    arv_camera_gv_set_packet_size(camera_, config_.aravis.packet_size, &e);
+  else
+    arv_camera_gv_auto_packet_size(camera_, &e);
+  if (e) *why = "cannot set the packet size: " + message(&e);
+  return why->empty();
 }
 
 bool AravisCamera::startStream(std::string* why) {
@@ -161,13 +202,24 @@ bool AravisCamera::startStream(std::string* why) {
     *why = "cannot create the stream: " + message(&e);
     return false;
   }
+  if (ARV_IS_GV_STREAM(stream_)) {
+    const AravisConfig& a = config_.aravis;
+    if (a.socket_buffer_bytes > 0)
+      g_object_set(stream_, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED,
+                   "socket-buffer-size", a.socket_buffer_bytes, nullptr);
+    g_object_set(
+        stream_, "packet-resend",
+        a.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS : ARV_GV_STREAM_PACKET_RESEND_NEVER,
+        nullptr);
+  }
   const guint payload = arv_camera_get_payload(camera_, &e);
   for (int i = 0; !e && i < config_.aravis.buffers; ++i)
     arv_stream_push_buffer(stream_, arv_buffer_new_allocate(payload));
   if (!e) arv_camera_start_acquisition(camera_, &e);
   if (e) *why = "cannot start streaming: " + message(&e);
   last_frame_mono_ns_ = base::monotonicNs();
-  return *why == "";
+  trigger_pending_ = false;
+  return why->empty();
 }
 
 void AravisCamera::close() {
@@ -276,15 +328,31 @@ bool AravisCamera::take(ArvBuffer* b, Frame* frame) {
     setError(name() + ": frame " + std::to_string(sequence_) + " dropped: " + why);
     return false;
   }
-  // The system timestamp is the host's CLOCK_REALTIME at arrival (Aravis 0.8).
+  // t_capture: Aravis' system timestamp, the host's CLOCK_REALTIME when the
+  // frame's first packet (GigE: the GVSP leader) arrived, and the same instant
+  // on CLOCK_MONOTONIC (by the two clocks' offset now). t_device: the camera's
+  // own timestamp (its clock and epoch; GigE: its tick counter in ns), which
+  // Aravis replaces by the system timestamp when the camera gives no tick
+  // frequency: then there is none (0).
   const std::int64_t sys = static_cast<std::int64_t>(arv_buffer_get_system_timestamp(b));
+  const std::int64_t dev = static_cast<std::int64_t>(arv_buffer_get_timestamp(b));
   const std::int64_t wall = base::realtimeNs(), mono = base::monotonicNs();
   frame->t_capture_wall_ns = sys > 0 ? sys : wall;
   frame->t_capture_mono_ns = mono - (wall - frame->t_capture_wall_ns);
+  frame->t_device_ns = dev != sys ? dev : 0;
   frame->sequence = sequence_;
   frame->camera_id = config_.id;
   last_frame_mono_ns_ = mono;
   return true;
+}
+
+// trigger: software: one TriggerSoftware per frame next() waits for.
+void AravisCamera::triggerIfDue() {
+  if (config_.aravis.trigger != "software" || trigger_pending_) return;
+  GError* e = nullptr;
+  arv_camera_software_trigger(camera_, &e);
+  trigger_pending_ = e == nullptr;  // a camera that did not take it: lost_after_ms decides
+  g_clear_error(&e);
 }
 
 FrameStatus AravisCamera::next(Frame* frame, std::chrono::milliseconds timeout) {
@@ -296,8 +364,10 @@ FrameStatus AravisCamera::next(Frame* frame, std::chrono::milliseconds timeout) 
   if (control_lost_) return lost("control of the camera was lost (heartbeat)");
   const std::int64_t deadline = base::monotonicNs() + timeout.count() * kMsNs;
   for (std::int64_t now = base::monotonicNs(); now < deadline; now = base::monotonicNs()) {
+    triggerIfDue();
     ArvBuffer* b = arv_stream_timeout_pop_buffer(stream_, (deadline - now) / 1000);
     if (b == nullptr) break;
+    trigger_pending_ = false;  // answered (a failed frame is triggered again)
     const bool ok = take(b, frame);
     arv_stream_push_buffer(stream_, b);
     if (ok) {
@@ -305,13 +375,42 @@ FrameStatus AravisCamera::next(Frame* frame, std::chrono::milliseconds timeout) 
       return FrameStatus::kOk;
     }
   }
+  trigger_pending_ = false;  // a trigger that brought nothing within the timeout is fired again
   if (base::monotonicNs() - last_frame_mono_ns_ > config_.aravis.lost_after_ms * kMsNs)
     return lost("no frame for " + std::to_string(config_.aravis.lost_after_ms) + " ms");
   return FrameStatus::kTimeout;
 }
 
-// The devices Aravis' discovery found (ids, models, serials, addresses); the
-// modes are not read (that needs opening each camera).
+namespace {
+
+// The camera's modes: each pixel format it offers at its sensor size (the
+// region can be any size within the width and height bounds), with the
+// frame-rate bounds Aravis reads at the current settings.
+void readModes(const std::string& id, CameraInfo* info) {
+  GError* e = nullptr;
+  ArvCamera* c = arv_camera_new(id.c_str(), &e);
+  if (c == nullptr) {
+    g_clear_error(&e);
+    return;  // in use by another program, or gone since the discovery
+  }
+  int w = 0, h = 0;
+  arv_camera_get_sensor_size(c, &w, &h, &e);
+  g_clear_error(&e);
+  double lo = 0, hi = 0;
+  if (arv_camera_is_frame_rate_available(c, nullptr))
+    arv_camera_get_frame_rate_bounds(c, &lo, &hi, &e);
+  g_clear_error(&e);
+  guint n = 0;
+  const char** formats = arv_camera_dup_available_pixel_formats_as_strings(c, &n, &e);
+  g_clear_error(&e);
+  for (guint i = 0; formats != nullptr && i < n; ++i)
+    info->modes.push_back({formats[i] ? formats[i] : "", w, h, lo, hi});
+  g_free(formats);
+  g_object_unref(c);
+}
+
+}  // namespace
+
 bool listAravisCameras(std::vector<CameraInfo>* cameras, std::string* /*why*/) {
   arv_update_device_list();
   const unsigned n = arv_get_n_devices();
@@ -323,6 +422,7 @@ bool listAravisCameras(std::vector<CameraInfo>* cameras, std::string* /*why*/) {
     info.model = text(arv_get_device_vendor(i)) + " " + text(arv_get_device_model(i));
     info.serial = text(arv_get_device_serial_nbr(i));
     info.address = text(arv_get_device_address(i));
+    readModes(info.device, &info);
     cameras->push_back(std::move(info));
   }
   return true;

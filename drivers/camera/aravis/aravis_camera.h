@@ -1,10 +1,14 @@
 // A GigE Vision / USB3 Vision camera through Aravis 0.8: opened by id, serial
 // or address, configured from CameraConfig::aravis, streamed into a buffer pool
-// of configured depth. Frames come out as 8-bit grey; their sequence counts
-// frame ids (gaps included), so a gap in sequence is a frame the camera sent
-// and we lost. A lost camera (heartbeat lost, or no frame for lost_after_ms)
-// makes next() return kError while a worker thread reopens it; next() waits
-// for it (never longer than its timeout), so the same object streams again.
+// of configured depth. Frames come out as 8-bit grey (Mono10/12/16 reduced to
+// their 8 high bits, Bayer converted); their sequence counts frame ids (gaps
+// included), so a gap in sequence is a frame the camera sent and we lost.
+// t_capture_wall_ns is CLOCK_REALTIME when the frame's first packet arrived
+// (Aravis' system timestamp), t_capture_mono_ns that instant on
+// CLOCK_MONOTONIC, t_device_ns the camera's own timestamp (0 if it has none). A lost camera
+// (heartbeat lost, or no frame for lost_after_ms) makes next() return kError while a worker thread
+// reopens it; next() waits for it (never longer than its timeout), so the same object streams
+// again.
 #pragma once
 
 #include <atomic>
@@ -42,8 +46,11 @@ class AravisCamera final : public Camera {
  private:
   // Connection stages: open the device, apply the config, start the stream.
   bool open(std::string* why);
-  bool configure(std::string* why);
-  bool startStream(std::string* why);
+  bool configureImage(std::string* why);        // pixel format, region
+  bool configureAcquisition(std::string* why);  // trigger, exposure, gain, frame rate
+  bool configureTransport(std::string* why);    // GigE packet size
+  bool startStream(std::string* why);           // socket buffer, resend, buffer pool
+  void triggerIfDue();                          // trigger: software
   // Drops the device without talking to it (it may be gone).
   void close();
   // The camera is gone: closes it and starts the worker that reopens it.
@@ -64,6 +71,7 @@ class AravisCamera final : public Camera {
   ArvCamera* camera_ = nullptr;
   ArvStream* stream_ = nullptr;
   bool started_ = false;
+  bool trigger_pending_ = false;  // a software trigger not yet answered by a buffer
   // connected_: camera_ and stream_ are the main thread's; otherwise the
   // worker's (it closes the lost camera and reopens it).
   std::thread worker_;
@@ -81,7 +89,9 @@ class AravisCamera final : public Camera {
   std::string error_;
 };
 
-// The cameras Aravis' discovery sees (a broadcast on every interface).
+// The cameras Aravis' discovery sees (a broadcast on every interface), each
+// opened in turn for its modes: one per pixel format, at the sensor size, with
+// the frame-rate bounds (a camera another program controls gives none).
 bool listAravisCameras(std::vector<CameraInfo>* cameras, std::string* why);
 
 }  // namespace gonio::camera

@@ -1,6 +1,7 @@
 #include "gonio/camera/camera_config.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <sstream>
 #include <vector>
@@ -101,6 +102,19 @@ std::string AravisConfig::validate() const {
                 ")");
   if (lost_after_ms < 1 || reopen_every_ms < 1)
     w.push_back("aravis: lost_after_ms and reopen_every_ms must be 1 ms or more");
+  const bool line = !trigger.empty() && std::all_of(trigger.begin(), trigger.end(), [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_';
+  });
+  if (!line)
+    w.push_back("aravis: trigger '" + trigger +
+                "' is not free, software or an input line name (Line0, Line1, ...)");
+  if (packet_size != 0 && (packet_size < 220 || packet_size > 65500))
+    w.push_back("aravis: packet_size must be 0 (negotiate) or 220 to 65500 bytes (got " +
+                str(packet_size) + ")");
+  if (socket_buffer_bytes != 0 && (socket_buffer_bytes < 4096 || socket_buffer_bytes > (1 << 30)))
+    w.push_back(
+        "aravis: socket_buffer_bytes must be 0 (system default) or 4096 to 1073741824 (got " +
+        str(socket_buffer_bytes) + ")");
   if (!backendBuilt("aravis"))
     w.push_back("aravis: this build has no Aravis backend (WITH_ARAVIS off)");
   return join(w);

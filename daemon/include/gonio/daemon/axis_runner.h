@@ -40,6 +40,8 @@ class AxisRunner {
   AxisRunner(int index, AxisConfig config, std::unique_ptr<camera::Camera> camera, Sink sink);
   ~AxisRunner();  // stop()s
 
+  // False (with *why) if the camera did not start; the axis then runs in
+  // camera fault and retries the camera every second until it starts.
   bool start(std::string* why);
   void stop();
 
@@ -76,6 +78,7 @@ class AxisRunner {
     std::int64_t t_arrival_mono_ns;  // when next() handed it over
   };
   struct MeasureState;
+  bool startCamera();  // the retries; false once stopped
   void acquire();
   void measure();
   bool nextFrame(MeasureState* st, Arrived* a);

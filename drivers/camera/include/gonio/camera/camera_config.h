@@ -76,7 +76,19 @@ struct AravisConfig {
   double exposure_us = 0;                                 // > 0: set
   double gain = -1;                                       // >= 0: set
   double frame_rate = 0;                                  // > 0: set (free running)
-  int buffers = 8;                                        // stream buffer pool depth
+  // What starts a frame: "free" (free running at frame_rate), "software" (the
+  // backend fires TriggerSoftware each time next() wants a frame), or an input
+  // line the camera names ("Line0", "Line1", ...: a hardware trigger, rising edge).
+  std::string trigger = "free";
+  // GigE Vision only. packet_size 0: negotiated (arv_camera_gv_auto_packet_size:
+  // the largest the path passes, on cameras that fire test packets; else the
+  // camera's own); > 0: set, bytes. socket_buffer_bytes 0: the system default
+  // (net.core.rmem_default); > 0: the stream socket's receive buffer (at most
+  // net.core.rmem_max). packet_resend: ask the camera again for lost packets.
+  int packet_size = 0;
+  int socket_buffer_bytes = 0;
+  bool packet_resend = true;
+  int buffers = 8;             // stream buffer pool depth
   int lost_after_ms = 3000;    // no frame this long while streaming: the camera is lost
   int reopen_every_ms = 1000;  // while lost, next() tries to reopen at most this often
 
