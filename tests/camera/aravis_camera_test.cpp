@@ -1,121 +1,23 @@
 // AravisCamera against Aravis' own fake GigE Vision camera, run in this process
-// on 127.0.0.1: the driver talks real GVCP/GVSP over loopback. The process runs
-// in a network namespace of its own where permitted (loopback only), so a
-// discovery broadcast stays inside it and no other process' fake camera (ctest
-// -j runs these tests at once) shares GVCP port 3956 with ours: two fake
-// cameras on one port made a test talk to the other's camera, and fail.
-// Without a namespace, cameras are opened by address (no broadcast) and ctest
-// serialises these tests (RESOURCE_LOCK aravis_gvcp_port).
-#include <arv.h>
-#include <gtest/gtest.h>
-
-#include <atomic>
-#include <cstdio>
-#include <cstdlib>
-#include <cstring>
-#include <mutex>
+// on 127.0.0.1 (aravis_test_util.h: in a private network namespace where
+// permitted): the driver talks real GVCP/GVSP over loopback, opening the
+// camera by address.
 #include <thread>
 
-#include "camera_test_util.h"
+#include "aravis_test_util.h"
 #include "gonio/base/clock.h"
-#include "gonio/base/units.h"
-#include "gonio/camera/factory.h"
 #include "gonio/vision/frame_measurer.h"
-#include "gonio/vision/render.h"
-#include "private_network.h"
 
 using namespace gonio::camera;
+using gonio::test::aravisConfig;
+using gonio::test::FakeGigECamera;
+using gonio::test::renderAt;
+using gonio::test::startOrSkip;
 using std::chrono::milliseconds;
 
 namespace {
 
 using gonio::base::kDeg;
-
-// Before main, while the process has one thread: every thread started later
-// (Aravis', the fake camera's) is in the namespace too.
-std::string private_network_why;
-const bool kPrivateNetwork = gonio::test::enterPrivateNetwork(&private_network_why);
-
-// The fake camera and the image it sends (copied into every frame it fills).
-class FakeGigECamera {
- public:
-  ~FakeGigECamera() { stop(); }
-  bool start() {
-    // The fake camera does not report a failed bind; the driver would then
-    // reach whichever camera holds the port.
-    if (gonio::test::gvcpPortTaken("127.0.0.1")) {
-      ADD_FAILURE() << "GVCP port 3956 on 127.0.0.1 is held by another process ("
-                    << (kPrivateNetwork ? "in our own network namespace?!"
-                                        : "no private namespace: " + private_network_why)
-                    << ")";
-      return false;
-    }
-    gv_ = arv_gv_fake_camera_new("127.0.0.1", "GONIO01");
-    if (gv_ == nullptr || !arv_gv_fake_camera_is_running(gv_)) return false;
-    arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(gv_), fill, this);
-    return true;
-  }
-  void stop() {
-    if (gv_) g_object_unref(gv_);
-    gv_ = nullptr;
-  }
-  void show(const cv::Mat& image) {
-    std::lock_guard lock(mu_);
-    image_ = image.clone();
-  }
-  int filled() const { return filled_.load(); }
-  // Each GVSP packet is lost with this probability (the fake camera does not resend).
-  void losePackets(double ratio) { g_object_set(gv_, "gvsp-lost-ratio", ratio, nullptr); }
-
- private:
-  static void fill(ArvBuffer* b, void* self, guint32, guint32, ArvPixelFormat) {
-    auto* me = static_cast<FakeGigECamera*>(self);
-    const int w = arv_buffer_get_image_width(b), h = arv_buffer_get_image_height(b);
-    auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(b, nullptr)));
-    std::lock_guard lock(me->mu_);
-    if (me->image_.cols == w && me->image_.rows == h && me->image_.isContinuous())
-      std::memcpy(data, me->image_.data, static_cast<size_t>(w) * h);
-    else
-      std::memset(data, 0, static_cast<size_t>(w) * h);
-    ++me->filled_;
-  }
-
-  ArvGvFakeCamera* gv_ = nullptr;
-  std::mutex mu_;
-  cv::Mat image_;
-  std::atomic<int> filled_{0};
-};
-
-// The in-plane scene (half size and cheap unless full) rendered at an angle.
-cv::Mat renderAt(double angle_deg, bool full = false) {
-  const CameraConfig s = gonio::test::syntheticConfig(!full);
-  return gonio::vision::renderTarget(s.synthetic.camera, s.synthetic.target,
-                                     s.synthetic.axis.camFromTarget(angle_deg * kDeg),
-                                     s.synthetic.render)
-      .image;
-}
-
-CameraConfig aravisConfig(int width, int height) {
-  CameraConfig c;
-  c.id = "gige0";
-  c.backend = "aravis";
-  c.aravis.device = "127.0.0.1";
-  c.aravis.width = width;
-  c.aravis.height = height;
-  c.aravis.frame_rate = 50;
-  c.aravis.buffers = 4;
-  c.aravis.lost_after_ms = 600;
-  c.aravis.reopen_every_ms = 200;
-  return c;
-}
-
-// Starts the fake camera (or exits 77, saying why: the test cannot run here).
-void startOrSkip(FakeGigECamera* fake) {
-  if (fake->start()) return;
-  std::printf("skip: Aravis' fake GigE Vision camera cannot run on 127.0.0.1 here\n");
-  std::fflush(stdout);
-  std::_Exit(77);
-}
 
 class AravisCameraTest : public ::testing::Test {
  protected:
@@ -124,6 +26,7 @@ class AravisCameraTest : public ::testing::Test {
     image_ = image;
     fake_.show(image_);
     startOrSkip(&fake_);
+    if (HasFatalFailure()) return;
     cam_ = makeCamera(aravisConfig(image_.cols, image_.rows), &why_);
     ASSERT_TRUE(cam_) << why_;
     ASSERT_TRUE(cam_->start()) << cam_->error();
@@ -167,6 +70,7 @@ TEST(AravisCameraAngles, MeasuredAngleIsTheRenderedAngle) {
   FakeGigECamera fake;
   fake.show(renderAt(0, true));
   startOrSkip(&fake);
+  if (::testing::Test::HasFatalFailure()) return;
   auto cam = makeCamera(aravisConfig(640, 480));
   ASSERT_TRUE(cam && cam->start()) << (cam ? cam->error() : "no camera");
   const CameraConfig scene = gonio::test::syntheticConfig(false);
