@@ -62,9 +62,16 @@ axes:
       #                                           # input line: Line0, Line1, ... (rising edge)
       #     packet_size: 0                        # GigE: 0 negotiates the largest packet the path
       #                                           # passes (jumbo frames need MTU 9000); > 0: bytes
-      #     socket_buffer_bytes: 0                # GigE: 0 system default; > 0 receive buffer
-      #                                           # (raise net.core.rmem_max to go above it)
+      #     socket_buffer_bytes: 0                # GigE: receive buffer, 0 = four frames; capped
+      #                                           # by net.core.rmem_max (Debian 212992: raise it,
+      #                                           # sysctl net.core.rmem_max=8388608)
       #     packet_resend: true                   # GigE: ask the camera again for lost packets
+      #     packet_socket: false                  # GigE: true = Aravis' AF_PACKET ring (needs
+      #                                           # CAP_NET_RAW): less CPU at high rates, but
+      #                                           # packets reach goniod up to 5 ms late
+      #     stream_priority: normal               # the packet-receiving thread: normal | high
+      #                                           # (nice -10) | realtime (SCHED_RR 10); needs
+      #                                           # CAP_SYS_NICE or rtkit, else stays normal
       #     buffers: 8                            # stream buffer pool depth (1 to 64)
       #     lost_after_ms: 3000                   # no frame this long: camera fault, then reopen
       #     reopen_every_ms: 1000                 # reopen attempts at most this often

@@ -147,6 +147,8 @@ void readAravis(Section a, camera::AravisConfig* ac) {
   a.get("packet_size", &ac->packet_size);
   a.get("socket_buffer_bytes", &ac->socket_buffer_bytes);
   a.get("packet_resend", &ac->packet_resend);
+  a.get("packet_socket", &ac->packet_socket);
+  a.get("stream_priority", &ac->stream_priority);
   a.get("buffers", &ac->buffers);
   a.get("lost_after_ms", &ac->lost_after_ms);
   a.get("reopen_every_ms", &ac->reopen_every_ms);

@@ -163,6 +163,19 @@ TEST(AravisTransport, PacketSizeAndSocketBufferAreApplied) {
   EXPECT_EQ(streamSocketBuffer(1 << 20), 2l << 20) << "no UDP socket with a 1 MiB receive buffer";
 }
 
+TEST(AravisTransport, TheSocketBufferHoldsFourFramesByDefault) {
+  Rig r;
+  ASSERT_NO_FATAL_FAILURE(startRig(&r, aravisConfig(320, 240), renderAt(20)));
+  Frame f;
+  ASSERT_EQ(r.cam->next(&f, milliseconds(2000)), FrameStatus::kOk) << r.cam->error();
+  std::FILE* max = std::fopen("/proc/sys/net/core/rmem_max", "r");
+  long rmem_max = 0;
+  ASSERT_TRUE(max && std::fscanf(max, "%ld", &rmem_max) == 1);
+  std::fclose(max);
+  const long four = 4l * 320 * 240;
+  EXPECT_EQ(streamSocketBuffer(std::min(four, rmem_max)), 2 * std::min(four, rmem_max));
+}
+
 TEST(AravisDiscovery, OpensBySerialAndByIdAndSaysWhenNoneMatches) {
   skipWithoutPrivateNetwork();
   FakeGigECamera fake;

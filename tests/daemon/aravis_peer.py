@@ -55,7 +55,7 @@ def in_private_network(script, require=False):
             ok = False
         if ok:
             env = dict(os.environ, **{IN_NETNS: "1"})
-            sys.exit(subprocess.run(cmd + [sys.executable, script], env=env).returncode)
+            sys.exit(subprocess.run(cmd + [sys.executable, script] + sys.argv[1:], env=env).returncode)
     if require:
         skip("unshare -n (a private network namespace) is not permitted here")
     print("note: unshare -n is not permitted; using the host's loopback")
@@ -103,6 +103,45 @@ class Truth:
         """The last frame filled at or before t (a frame arrives after its fill), or None."""
         i = bisect.bisect_right(self.times, t) - 1
         return self.frames[i] if i >= 0 else None
+
+    def offset(self, rows):
+        """(frame id - 1 - sequence) mod 65535 of these rows' frames (GVSP ids
+        are 1..65535): the least, circularly, of the offsets of the last frame
+        filled before each row's capture stamp (a frame was filled before it
+        arrived; the rows that arrived within a frame period give it). None
+        without rows."""
+        offsets = []
+        for r in rows:
+            f = self.latest_before(r["t_wall"] + 1e-6)
+            if f is None:
+                return None
+            offsets.append((f[1] - 1 - r["sequence"]) % 65535)
+        if not offsets:
+            return None
+        mode = max(set(offsets), key=offsets.count)
+        return min(offsets, key=lambda d: (d - mode + 32768) % 65535)
+
+    def frames_by_sequence(self, rows, max_lag_s=1.0):
+        """The frame each session row (of one camera run: goniod's sequence
+        counts that camera's frame ids, gaps included) showed, as
+        {t_capture_wall_us: (t_fill_s, frame_id, angle)}, or None if that does
+        not fit every row (a frame id counted wrong, a reconnection in between).
+        A row's frame was filled at or before its capture stamp, so its frame
+        id is at most the last one filled by then: offset (id - sequence) =
+        the least of those over the rows (offset()), and every row's fill then
+        lies at most max_lag_s before its capture stamp."""
+        by_id = {fid: (t, fid, a) for t, fid, a in self.frames}
+        rows = [r for r in rows if r["t_arrival"] > 0]  # not a stale re-announcement
+        k = self.offset(rows)
+        if k is None:
+            return None
+        out = {}
+        for r in rows:
+            f = by_id.get((r["sequence"] + k) % 65535 + 1)
+            if f is None or not -1e-6 <= r["t_wall"] - f[0] <= max_lag_s:
+                return None
+            out[round(r["t_wall"] * 1e6)] = f
+        return out
 
     def angle_at(self, t_capture, window_s):
         """The angle every frame filled within window_s before t_capture showed,

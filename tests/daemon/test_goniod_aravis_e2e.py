@@ -30,7 +30,10 @@ from test_goniod_buses_faults import read_block  # noqa: E402
 
 TOL_DEG = 0.02  # the vision benchmarks' goal for unoccluded frames
 FPS = 50
-WINDOW_S = 0.1  # a frame's fill is at most this long before its capture stamp (else: not checked)
+# A measurement whose first packet arrived this soon after the last fill is
+# that fill's frame (the next fill is a frame period, 20 ms, later); one that
+# arrived later is not identified (it could be a frame period or more late).
+IDENTIFY_S = 0.002
 STATUS_CAMERA_FAULT = 0x10
 LOST_AFTER_MS = 1000
 
@@ -97,7 +100,7 @@ class NotifyDrain(threading.Thread):
 
 
 def can_angles(tmp):
-    """[(ok, angle, capture_s, status bits)] of the ANGLE frames paired with their TIME frame."""
+    """[(ok, angle, capture_us, camera fault, stale)] of the ANGLE frames paired with their TIME frame."""
     db = cantools.database.load_file(DBC)
     decoded = [(db.get_message_by_frame_id(fid), data) for _, fid, data in read_candump(os.path.join(tmp, "can.log"))]
     decoded = [(m.name, m.decode(d, decode_choices=False)) for m, d in decoded]
@@ -105,40 +108,68 @@ def can_angles(tmp):
     for i, (name, s) in enumerate(decoded):
         if name != "GONIO_A0_ANGLE":
             continue
-        tc = next((s2["CaptureTime"] * 1e-6 for n2, s2 in decoded[i + 1:i + 4]
+        us = next((s2["CaptureTime"] for n2, s2 in decoded[i + 1:i + 4]
                    if n2 == "GONIO_A0_TIME" and s2["Counter"] == s["Counter"]), None)
-        out.append((s["Ok"], s["Angle"], tc, s["CameraFault"], s["Stale"]))
+        out.append((s["Ok"], s["Angle"], us, s["CameraFault"], s["Stale"]))
     return out
 
 
-def check_angles(what, samples, truth):
-    """samples: [(angle, capture_s)] marked ok. Each against the frame's rendered angle."""
-    checked, worst, wrong = 0, 0.0, []
-    for angle, tc in samples:
-        if tc is None:
+def frames_shown(rows, truth_paths):
+    """{capture stamp (us): (t_fill, frame_id, angle)} of every measured frame,
+    each camera process' run identified by goniod's sequence (Truth.frames_by_sequence)."""
+    out = {}
+    for path in truth_paths:
+        t = Truth([path])
+        for run in camera_runs([r for r in rows if t.times and t.times[0] <= r["t_wall"] <= t.times[-1] + 1.0]):
+            m = t.frames_by_sequence(run)
+            if m is None:
+                fail(f"the {len(run)} measurements of a camera run of {os.path.basename(path)} do not map "
+                     "onto the frames it sent by their sequence (a frame counted wrong?)")
+            out.update(m)
+    return out
+
+
+def camera_runs(rows):
+    """The rows split where goniod may have reopened the camera (no frame for
+    lost_after_ms: it then counts the frame ids anew)."""
+    rows = [r for r in rows if r["t_arrival"] > 0]
+    runs = [[]]
+    for a, b in zip([None] + rows, rows):
+        if a and b["t_wall"] - a["t_wall"] > 0.9 * LOST_AFTER_MS / 1000:
+            runs.append([])
+        runs[-1].append(b)
+    return [r for r in runs if r]
+
+
+def check_angles(what, samples, shown):
+    """samples: [(angle, capture_us)] marked ok; each against the angle its frame was rendered at."""
+    worst, wrong, unknown = 0.0, [], 0
+    for angle, us in samples:
+        f = shown.get(us)
+        if f is None:
+            unknown += 1
             continue
-        want = truth.angle_at(tc + 1e-6, WINDOW_S)  # stamps are whole microseconds
-        if want is None:
-            continue  # at a step of the staircase: which image it was is not known
-        err = abs(angle - want)
-        worst = max(worst, err)
-        checked += 1
-        if err > TOL_DEG:
-            wrong.append((tc, angle, want))
+        err = abs(angle - f[2])  # nan (a frame of the wrong size) is never within
+        worst = max(worst, err) if err == err else worst
+        if not err <= TOL_DEG:
+            wrong.append((us, angle, f[2]))
     if wrong:
         fail(f"{len(wrong)} {what} angles marked ok are off the rendered angle by > {TOL_DEG} deg: {wrong[:5]}")
-    if checked < 0.6 * len(samples) or checked < 30:
-        fail(f"only {checked} of {len(samples)} ok {what} angles could be checked against the truth")
-    return checked, worst
+    if unknown or len(samples) < 30:
+        fail(f"{unknown} of {len(samples)} ok {what} angles are of no frame goniod logged")
+    return len(samples), worst
 
 
 def check_counted(rows, truth, t0, t1):
     """Between consecutive measurements of one camera run in [t0, t1], the
     sequence advances by the frames the camera sent: every lost frame counted."""
     pairs, lost, bad = 0, 0, []
-    run = [(r, truth.latest_before(r["t_wall"] + 1e-6)) for r in rows if t0 < r["t_wall"] < t1]
+    run = [(r, truth.latest_before(r["t_wall"] + 1e-6)) for r in rows
+           if t0 < r["t_wall"] < t1 and r["t_arrival"] > 0]
     for (a, fa), (b, fb) in zip(run, run[1:]):
-        if not fa or not fb or b["t_wall"] - fb[0] > 0.5 / FPS or a["t_wall"] - fa[0] > 0.5 / FPS:
+        if b["t_wall"] - a["t_wall"] > 0.9 * LOST_AFTER_MS / 1000:
+            continue  # goniod may have reopened the camera in between (frame ids counted anew)
+        if not fa or not fb or b["t_wall"] - fb[0] > IDENTIFY_S or a["t_wall"] - fa[0] > IDENTIFY_S:
             continue  # frame not identified by its time (arrived late)
         sent = (fb[1] - fa[1]) % 65535  # 16-bit GVSP frame ids, 0 skipped
         pairs += 1
@@ -224,26 +255,27 @@ def main():
         fail("READY=1 before the camera appeared")
 
     truth = Truth(truths)
+    rows = read_session(os.path.join(tmp, "session.csv"))
+    shown = frames_shown(rows, truths)
     can = can_angles(tmp)
     if any(ok and (fault or stale) for ok, _, _, fault, stale in can):
         fail("a CAN frame is marked ok together with camera fault or stale")
-    n_can, worst_can = check_angles("CAN", [(a, tc) for ok, a, tc, _, _ in can if ok], truth)
-    faults = [tc for ok, _, tc, fault, _ in can if fault]
-    if not faults:
+    n_can, worst_can = check_angles("CAN", [(a, us) for ok, a, us, _, _ in can if ok], shown)
+    if not any(fault for _, _, _, fault, _ in can):
         fail("no CAN frame said camera fault")
     valid_mb = [r for r in reader.reads if r["valid"]]
-    n_mb, worst_mb = check_angles("Modbus", [(r["angle"], r["capture"]) for r in valid_mb], truth)
+    n_mb, worst_mb = check_angles("Modbus", [(r["angle"], round(r["capture"] * 1e6)) for r in valid_mb], shown)
     if not any(r["valid"] and r["t_read"] > t_back for r in reader.reads):
         fail("no valid Modbus read after the camera came back")
 
-    rows = read_session(os.path.join(tmp, "session.csv"))
     pairs, lost = check_counted(rows, truth, t_loss0 + 0.5, t_loss1)
     if lost == 0:
         fail("5 % packet loss lost no frame")
     in_loss = [r for r in rows if t_loss0 + 0.5 < r["t_wall"] < t_loss1]
     sent = sum(1 for t, _, _ in truth.frames if t_loss0 + 0.5 < t < t_loss1)
     print(f"ok: goniod pid {pid} throughout; {n_can} CAN angles within {worst_can:.4f} deg and "
-          f"{n_mb} Modbus reads within {worst_mb:.4f} deg of the rendered angles; at 5 % packet "
+          f"{n_mb} Modbus reads within {worst_mb:.4f} deg of the angles their frames were rendered at "
+          f"({len(shown)} frames identified); at 5 % packet "
           f"loss {len(in_loss)} of {sent} frames measured, {pairs} consecutive pairs identified, "
           f"{lost} frames lost between them, every one counted in the sequence")
 

@@ -7,18 +7,25 @@
 // own timestamp, which the fake camera also sends in the GVSP leader). Every
 // frame it fills is written to --truth as "frame_id,timestamp_ns,angle_deg"
 // (angle "nan" when the driver asked for a size the images do not have), so
-// a test knows what every frame showed. Commands on stdin, one a line:
-// "lost-ratio R" (each GVSP packet lost with probability R; the fake camera
-// does not resend) and "quit". Prints "ready" on stdout once it serves.
+// a test knows what every frame showed (all of it written when it stops, on
+// SIGTERM, SIGINT or "quit"). Commands on stdin, one a line: "lost-ratio R"
+// (each GVSP packet lost with probability R; the fake camera does not
+// resend) and "quit". Prints "ready" on stdout once it serves.
 #include <arv.h>
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gonio/base/units.h"
@@ -34,13 +41,18 @@ struct Options {
   int steps = 12;
 };
 
-// The images and the truth log, shared with the fake camera's thread.
+// The images and the truth log, shared with the fake camera's thread. The
+// camera thread only appends to `pending` (a file write there would delay the
+// frame it stamped); the writer thread writes it out every 20 ms and at exit.
 struct Server {
   std::vector<double> angles;
   std::vector<cv::Mat> images;
   std::int64_t hold_ns = 0;
   std::FILE* truth = nullptr;
   std::mutex mu;
+  std::condition_variable cv;
+  std::string pending;
+  bool done = false;
 };
 
 // angle[k] = A sin(2 pi k / N): a rudder swept in steps, each held hold_ms.
@@ -86,20 +98,39 @@ void fill(ArvBuffer* b, void* data, guint32, guint32, ArvPixelFormat format) {
     std::memcpy(out, img.data, img.total());
   else
     std::memset(out, 0, static_cast<size_t>(w) * h * ARV_PIXEL_FORMAT_BIT_PER_PIXEL(format) / 8);
+  char line[96];
+  std::snprintf(line, sizeof line, "%llu,%lld,%s\n",
+                static_cast<unsigned long long>(arv_buffer_get_frame_id(b)),
+                static_cast<long long>(t), fits ? std::to_string(s->angles[k]).c_str() : "nan");
   std::lock_guard lock(s->mu);
-  if (s->truth)
-    std::fprintf(s->truth, "%llu,%lld,%s\n",
-                 static_cast<unsigned long long>(arv_buffer_get_frame_id(b)),
-                 static_cast<long long>(t), fits ? std::to_string(s->angles[k]).c_str() : "nan");
-  if (s->truth) std::fflush(s->truth);
+  s->pending += line;
 }
 
-// Reads stdin commands until "quit" or end of input (then serves until killed).
+void writeTruth(Server* s) {
+  std::unique_lock lock(s->mu);
+  for (bool last = false; !last;) {
+    s->cv.wait_for(lock, std::chrono::milliseconds(20), [s] { return s->done; });
+    last = s->done;
+    std::string out;
+    out.swap(s->pending);
+    lock.unlock();
+    if (s->truth && !out.empty()) {
+      std::fputs(out.c_str(), s->truth);
+      std::fflush(s->truth);
+    }
+    lock.lock();
+  }
+}
+
+// Reads stdin commands ("quit": stop; the end of input: serve until a signal).
 void commands(ArvGvFakeCamera* gv) {
   std::string line;
   while (std::getline(std::cin, line)) {
     double r = 0;
-    if (line == "quit") return;
+    if (line == "quit") {
+      ::kill(::getpid(), SIGTERM);
+      return;
+    }
     if (std::sscanf(line.c_str(), "lost-ratio %lf", &r) == 1) {
       g_object_set(gv, "gvsp-lost-ratio", r, nullptr);
       std::printf("lost-ratio %g\n", r);
@@ -108,7 +139,6 @@ void commands(ArvGvFakeCamera* gv) {
     }
     std::fflush(stdout);
   }
-  for (;;) g_usleep(G_USEC_PER_SEC);
 }
 
 }  // namespace
@@ -148,18 +178,33 @@ int main(int argc, char** argv) {
                  o.address.c_str());
     return 1;
   }
+  // Every thread from here on leaves the stop signals to sigwait below.
+  sigset_t stop;
+  sigemptyset(&stop);
+  sigaddset(&stop, SIGTERM);
+  sigaddset(&stop, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop, nullptr);
   ArvGvFakeCamera* gv = arv_gv_fake_camera_new(o.address.c_str(), o.serial.c_str());
   if (gv == nullptr || !arv_gv_fake_camera_is_running(gv)) {
     std::fprintf(stderr, "fake_gige_camera: cannot serve on %s\n", o.address.c_str());
     return 1;
   }
+  std::thread writer(writeTruth, &s);
   g_object_set(gv, "gvsp-lost-ratio", o.lost_ratio, nullptr);
   arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(gv), fill, &s);
   std::printf("ready %s on %s, %zu angles held %g ms\n", o.serial.c_str(), o.address.c_str(),
               s.angles.size(), o.hold_ms);
   std::fflush(stdout);
-  commands(gv);
-  g_object_unref(gv);
+  std::thread(commands, gv).detach();
+  int sig = 0;
+  sigwait(&stop, &sig);  // SIGTERM, SIGINT or "quit": stop, with every frame in the truth log
+  g_object_unref(gv);    // joins the camera's thread
+  {
+    std::lock_guard lock(s.mu);
+    s.done = true;
+  }
+  s.cv.notify_all();
+  writer.join();
   if (s.truth) std::fclose(s.truth);
   return 0;
 }

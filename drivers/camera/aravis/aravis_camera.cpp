@@ -1,7 +1,10 @@
 #include "aravis_camera.h"
 
 #include <arv.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <opencv2/imgproc.hpp>
 
 #include "gonio/base/clock.h"
@@ -75,6 +78,16 @@ bool toGrey(ArvBuffer* b, cv::Mat* out, std::string* why) {
     return false;
   }
   return true;
+}
+
+// In Aravis' stream thread, once at its start: its priority (stream_priority).
+void onStreamEvent(void* config, ArvStreamCallbackType type, ArvBuffer*) {
+  if (type != ARV_STREAM_CALLBACK_TYPE_INIT) return;
+  const std::string& p = static_cast<const AravisConfig*>(config)->stream_priority;
+  // Aravis asks rtkit only for a nice level; with CAP_SYS_NICE no D-Bus is needed.
+  if (p == "high" && ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), -10) != 0)
+    arv_make_thread_high_priority(-10);
+  if (p == "realtime") arv_make_thread_realtime(10);
 }
 
 }  // namespace
@@ -197,22 +210,29 @@ bool AravisCamera::configureTransport(std::string* why) {
 
 bool AravisCamera::startStream(std::string* why) {
   GError* e = nullptr;
-  stream_ = arv_camera_create_stream(camera_, nullptr, nullptr, &e);
+  if (arv_camera_is_gv_device(camera_))
+    arv_camera_gv_set_stream_options(camera_, config_.aravis.packet_socket
+                                                  ? ARV_GV_STREAM_OPTION_NONE
+                                                  : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+  stream_ = arv_camera_create_stream(camera_, onStreamEvent, &config_.aravis, &e);
   if (stream_ == nullptr) {
     *why = "cannot create the stream: " + message(&e);
     return false;
   }
+  const guint payload = arv_camera_get_payload(camera_, &e);
   if (ARV_IS_GV_STREAM(stream_)) {
+    // A frame comes as a burst of packets: the socket holds four (the kernel
+    // caps it at net.core.rmem_max), or what the config says.
     const AravisConfig& a = config_.aravis;
-    if (a.socket_buffer_bytes > 0)
-      g_object_set(stream_, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED,
-                   "socket-buffer-size", a.socket_buffer_bytes, nullptr);
+    const gint64 four = std::min<gint64>(4 * gint64{payload}, G_MAXINT);
+    g_object_set(stream_, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size",
+                 a.socket_buffer_bytes > 0 ? a.socket_buffer_bytes : static_cast<int>(four),
+                 nullptr);
     g_object_set(
         stream_, "packet-resend",
         a.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS : ARV_GV_STREAM_PACKET_RESEND_NEVER,
         nullptr);
   }
-  const guint payload = arv_camera_get_payload(camera_, &e);
   for (int i = 0; !e && i < config_.aravis.buffers; ++i)
     arv_stream_push_buffer(stream_, arv_buffer_new_allocate(payload));
   if (!e) arv_camera_start_acquisition(camera_, &e);

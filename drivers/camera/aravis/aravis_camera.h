@@ -1,14 +1,14 @@
 // A GigE Vision / USB3 Vision camera through Aravis 0.8: opened by id, serial
 // or address, configured from CameraConfig::aravis, streamed into a buffer pool
-// of configured depth. Frames come out as 8-bit grey (Mono10/12/16 reduced to
-// their 8 high bits, Bayer converted); their sequence counts frame ids (gaps
+// of configured depth. Frames come out as 8-bit grey (Mono10/12/16 scaled to
+// 8 bit, rounded; Bayer converted); their sequence counts frame ids (gaps
 // included), so a gap in sequence is a frame the camera sent and we lost.
 // t_capture_wall_ns is CLOCK_REALTIME when the frame's first packet arrived
 // (Aravis' system timestamp), t_capture_mono_ns that instant on
-// CLOCK_MONOTONIC, t_device_ns the camera's own timestamp (0 if it has none). A lost camera
-// (heartbeat lost, or no frame for lost_after_ms) makes next() return kError while a worker thread
-// reopens it; next() waits for it (never longer than its timeout), so the same object streams
-// again.
+// CLOCK_MONOTONIC, t_device_ns the camera's own timestamp (0 if it has none).
+// A lost camera (heartbeat lost, or no frame for lost_after_ms) makes next()
+// return kError while a worker thread reopens it; next() waits for it (never
+// longer than its timeout), so the same object streams again.
 #pragma once
 
 #include <atomic>

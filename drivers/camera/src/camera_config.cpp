@@ -108,13 +108,15 @@ std::string AravisConfig::validate() const {
   if (!line)
     w.push_back("aravis: trigger '" + trigger +
                 "' is not free, software or an input line name (Line0, Line1, ...)");
+  if (stream_priority != "normal" && stream_priority != "high" && stream_priority != "realtime")
+    w.push_back("aravis: stream_priority '" + stream_priority +
+                "' is not one of normal, high, realtime");
   if (packet_size != 0 && (packet_size < 220 || packet_size > 65500))
     w.push_back("aravis: packet_size must be 0 (negotiate) or 220 to 65500 bytes (got " +
                 str(packet_size) + ")");
   if (socket_buffer_bytes != 0 && (socket_buffer_bytes < 4096 || socket_buffer_bytes > (1 << 30)))
-    w.push_back(
-        "aravis: socket_buffer_bytes must be 0 (system default) or 4096 to 1073741824 (got " +
-        str(socket_buffer_bytes) + ")");
+    w.push_back("aravis: socket_buffer_bytes must be 0 (four frames) or 4096 to 1073741824 (got " +
+                str(socket_buffer_bytes) + ")");
   if (!backendBuilt("aravis"))
     w.push_back("aravis: this build has no Aravis backend (WITH_ARAVIS off)");
   return join(w);

@@ -82,12 +82,21 @@ struct AravisConfig {
   std::string trigger = "free";
   // GigE Vision only. packet_size 0: negotiated (arv_camera_gv_auto_packet_size:
   // the largest the path passes, on cameras that fire test packets; else the
-  // camera's own); > 0: set, bytes. socket_buffer_bytes 0: the system default
-  // (net.core.rmem_default); > 0: the stream socket's receive buffer (at most
-  // net.core.rmem_max). packet_resend: ask the camera again for lost packets.
+  // camera's own); > 0: set, bytes. socket_buffer_bytes: the stream socket's
+  // receive buffer, 0: four frames; the kernel caps it at net.core.rmem_max
+  // (Debian: 208 KiB; a 640x480 frame is 300 KiB). packet_resend: ask the
+  // camera again for lost packets.
   int packet_size = 0;
   int socket_buffer_bytes = 0;
   bool packet_resend = true;
+  // Aravis' packet-socket receiver (AF_PACKET ring, with CAP_NET_RAW): less CPU
+  // at high data rates, but it hands packets over in blocks, up to 5 ms late.
+  // false: an ordinary UDP socket, each packet as it comes (the latency goal).
+  bool packet_socket = false;
+  // Aravis' stream thread (it receives the packets): "normal", "high" (nice
+  // -10) or "realtime" (SCHED_RR 10); both need CAP_SYS_NICE or rtkit, else the
+  // thread stays normal.
+  std::string stream_priority = "normal";
   int buffers = 8;             // stream buffer pool depth
   int lost_after_ms = 3000;    // no frame this long while streaming: the camera is lost
   int reopen_every_ms = 1000;  // while lost, next() tries to reopen at most this often
