@@ -193,9 +193,20 @@ TEST(AravisCameraConfig, BadOptionsAreNamed) {
   CameraConfig c = aravisConfig(320, 240);
   c.aravis.pixel_format = "RGB8";
   c.aravis.buffers = 0;
+  c.aravis.trigger = "Line 1";
+  c.aravis.packet_size = 100;
+  c.aravis.socket_buffer_bytes = 10;
+  c.aravis.stream_priority = "max";
   const std::string w = c.validate();
   EXPECT_NE(w.find("pixel_format 'RGB8'"), std::string::npos) << w;
   EXPECT_NE(w.find("buffers must be 1 to 64 (got 0)"), std::string::npos) << w;
+  EXPECT_NE(w.find("trigger 'Line 1' is not free, software or an input line"), std::string::npos)
+      << w;
+  EXPECT_NE(w.find("packet_size must be 0 (negotiate) or 220 to 65500 bytes (got 100)"),
+            std::string::npos)
+      << w;
+  EXPECT_NE(w.find("socket_buffer_bytes must be 0 (four frames) or 4096"), std::string::npos) << w;
+  EXPECT_NE(w.find("stream_priority 'max'"), std::string::npos) << w;
 }
 
 TEST(AravisCameraConfig, NoCameraAtTheAddressIsAClearStartError) {

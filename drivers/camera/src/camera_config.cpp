@@ -85,6 +85,34 @@ std::string SyntheticConfig::validate() const {
   return join(w);
 }
 
+namespace {
+
+// The trigger and GigE transport options of an Aravis config ("; " separated).
+std::string acquisitionProblems(const AravisConfig& a) {
+  std::vector<std::string> w;
+  const bool line =
+      !a.trigger.empty() && std::all_of(a.trigger.begin(), a.trigger.end(), [](char ch) {
+        return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_';
+      });
+  if (!line)
+    w.push_back("aravis: trigger '" + a.trigger +
+                "' is not free, software or an input line name (Line0, Line1, ...)");
+  if (a.stream_priority != "normal" && a.stream_priority != "high" &&
+      a.stream_priority != "realtime")
+    w.push_back("aravis: stream_priority '" + a.stream_priority +
+                "' is not one of normal, high, realtime");
+  if (a.packet_size != 0 && (a.packet_size < 220 || a.packet_size > 65500))
+    w.push_back("aravis: packet_size must be 0 (negotiate) or 220 to 65500 bytes (got " +
+                str(a.packet_size) + ")");
+  if (a.socket_buffer_bytes != 0 &&
+      (a.socket_buffer_bytes < 4096 || a.socket_buffer_bytes > (1 << 30)))
+    w.push_back("aravis: socket_buffer_bytes must be 0 (four frames) or 4096 to 1073741824 (got " +
+                str(a.socket_buffer_bytes) + ")");
+  return join(w);
+}
+
+}  // namespace
+
 std::string AravisConfig::validate() const {
   static const char* kFormats[] = {"Mono8",    "Mono10",   "Mono12",   "Mono16",
                                    "BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8"};
@@ -102,21 +130,7 @@ std::string AravisConfig::validate() const {
                 ")");
   if (lost_after_ms < 1 || reopen_every_ms < 1)
     w.push_back("aravis: lost_after_ms and reopen_every_ms must be 1 ms or more");
-  const bool line = !trigger.empty() && std::all_of(trigger.begin(), trigger.end(), [](char ch) {
-    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_';
-  });
-  if (!line)
-    w.push_back("aravis: trigger '" + trigger +
-                "' is not free, software or an input line name (Line0, Line1, ...)");
-  if (stream_priority != "normal" && stream_priority != "high" && stream_priority != "realtime")
-    w.push_back("aravis: stream_priority '" + stream_priority +
-                "' is not one of normal, high, realtime");
-  if (packet_size != 0 && (packet_size < 220 || packet_size > 65500))
-    w.push_back("aravis: packet_size must be 0 (negotiate) or 220 to 65500 bytes (got " +
-                str(packet_size) + ")");
-  if (socket_buffer_bytes != 0 && (socket_buffer_bytes < 4096 || socket_buffer_bytes > (1 << 30)))
-    w.push_back("aravis: socket_buffer_bytes must be 0 (four frames) or 4096 to 1073741824 (got " +
-                str(socket_buffer_bytes) + ")");
+  w.push_back(acquisitionProblems(*this));
   if (!backendBuilt("aravis"))
     w.push_back("aravis: this build has no Aravis backend (WITH_ARAVIS off)");
   return join(w);
