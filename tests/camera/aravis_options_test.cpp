@@ -133,6 +133,32 @@ TEST(AravisPixelFormats, Mono16IsScaledTo8Bit) {
   EXPECT_TRUE(sameImage(f, r.image));
 }
 
+// Mono10 and Mono12 (added to the fake camera's GenICam description: it has
+// Mono8 and Mono16 only), scaled to 8 bit the same way.
+TEST(AravisPixelFormats, Mono10And12AreScaledTo8Bit) {
+  gonio::test::TempDir dir;
+  const std::string genicam = dir.file("fake-camera-mono10-12.xml");
+  ASSERT_TRUE(gonio::test::deepMonoGenicam(genicam));
+  for (const char* format : {"Mono10", "Mono12"}) {
+    FakeGigECamera fake;
+    const cv::Mat want = renderAt(format[5] == '0' ? 17 : -23);
+    fake.show(want);
+    startOrSkip(&fake, genicam);
+    if (::testing::Test::HasFatalFailure()) return;
+    CameraConfig c = aravisConfig(320, 240);
+    c.aravis.pixel_format = format;
+    auto cam = makeCamera(c);
+    ASSERT_TRUE(cam && cam->start()) << format << ": " << (cam ? cam->error() : "");
+    EXPECT_EQ(fake.reg(ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT),
+              static_cast<std::uint32_t>(format[5] == '0' ? ARV_PIXEL_FORMAT_MONO_10
+                                                          : ARV_PIXEL_FORMAT_MONO_12));
+    Frame f;
+    ASSERT_EQ(cam->next(&f, milliseconds(2000)), FrameStatus::kOk)
+        << format << ": " << cam->error();
+    EXPECT_TRUE(sameImage(f, want)) << format;
+  }
+}
+
 // The receive buffer of the driver's stream socket, as `ss` reads it from
 // the kernel (which doubles what setsockopt asked for); 0 if not found.
 long streamSocketBuffer(long asked) {

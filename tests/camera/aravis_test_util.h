@@ -34,12 +34,15 @@ inline std::string private_network_why;
 inline const bool kPrivateNetwork = enterPrivateNetwork(&private_network_why);
 
 // The fake camera and the image it sends (copied into every frame it fills;
-// Mono16 frames get it as the high byte over a low byte of 0x7f).
+// Mono10/12/16 frames get each pixel v as v << bits over bits just below half,
+// which rounds down, e.g. Mono16: v << 8 | 0x7f). start(genicam): with another
+// GenICam description (deepMonoGenicam()).
 class FakeGigECamera {
  public:
   ~FakeGigECamera() { stop(); }
-  bool start() {
-    gv_ = arv_gv_fake_camera_new("127.0.0.1", "GONIO01");
+  bool start(const std::string& genicam = "") {
+    gv_ = arv_gv_fake_camera_new_full("127.0.0.1", "GONIO01",
+                                      genicam.empty() ? nullptr : genicam.c_str());
     if (gv_ == nullptr || !arv_gv_fake_camera_is_running(gv_)) return false;
     arv_fake_camera_set_fill_pattern(fake(), fill, this);
     return true;
@@ -70,10 +73,15 @@ class FakeGigECamera {
     auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(b, nullptr)));
     std::lock_guard lock(me->mu_);
     const bool fits = me->image_.cols == w && me->image_.rows == h && me->image_.isContinuous();
-    if (format == ARV_PIXEL_FORMAT_MONO_16) {
+    const int bits = format == ARV_PIXEL_FORMAT_MONO_16   ? 8
+                     : format == ARV_PIXEL_FORMAT_MONO_12 ? 4
+                     : format == ARV_PIXEL_FORMAT_MONO_10 ? 2
+                                                          : 0;
+    if (bits > 0) {
       for (size_t i = 0; i < n; ++i) {  // little endian, as GVSP sends it
-        data[2 * i] = 0x7f;
-        data[2 * i + 1] = fits ? me->image_.data[i] : 0;
+        const unsigned v = ((fits ? me->image_.data[i] : 0u) << bits) | ((1u << (bits - 1)) - 1);
+        data[2 * i] = static_cast<unsigned char>(v & 0xff);
+        data[2 * i + 1] = static_cast<unsigned char>(v >> 8);
       }
     } else if (fits) {
       std::memcpy(data, me->image_.data, n);
@@ -88,6 +96,25 @@ class FakeGigECamera {
   cv::Mat image_;
   std::atomic<int> filled_{0};
 };
+
+// Aravis' fake camera's GenICam description with Mono10 and Mono12 added to
+// its pixel formats (it has Mono8 and Mono16), written to `path`; false if not.
+inline bool deepMonoGenicam(const std::string& path) {
+  ArvFakeCamera* c = arv_fake_camera_new("GENICAM");
+  size_t size = 0;
+  const char* xml = c ? arv_fake_camera_get_genicam_xml(c, &size) : nullptr;
+  std::string text = xml ? std::string(xml, size) : "";
+  if (c) g_object_unref(c);
+  const size_t at = text.find("<pValue>PixelFormatRegister</pValue>");
+  if (at == std::string::npos) return false;
+  text.insert(at, "<EnumEntry Name=\"Mono10\"><Value>" + std::to_string(ARV_PIXEL_FORMAT_MONO_10) +
+                      "</Value></EnumEntry><EnumEntry Name=\"Mono12\"><Value>" +
+                      std::to_string(ARV_PIXEL_FORMAT_MONO_12) + "</Value></EnumEntry>");
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  const bool ok = f && std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  if (f) std::fclose(f);
+  return ok;
+}
 
 // The in-plane scene (half size and cheap unless full) rendered at an angle.
 inline cv::Mat renderAt(double angle_deg, bool full = false) {
@@ -115,14 +142,14 @@ inline CameraConfig aravisConfig(int width, int height) {
 // Starts the fake camera, or exits 77 saying why when it cannot run here. A
 // port another process holds is a failure: the fake camera does not report a
 // failed bind, and the driver would reach the other camera.
-inline void startOrSkip(FakeGigECamera* fake) {
+inline void startOrSkip(FakeGigECamera* fake, const std::string& genicam = "") {
   if (gvcpPortTaken("127.0.0.1")) {
     FAIL() << "GVCP port 3956 on 127.0.0.1 is held by another process ("
            << (kPrivateNetwork ? "in our own network namespace?"
                                : "no private network namespace: " + private_network_why)
            << ")";
   }
-  if (fake->start()) return;
+  if (fake->start(genicam)) return;
   std::printf("skip: Aravis' fake GigE Vision camera cannot run on 127.0.0.1 here\n");
   std::fflush(stdout);
   std::_Exit(77);
