@@ -172,10 +172,13 @@ bool AravisCamera::configureAcquisition(std::string* why) {
   GError* e = nullptr;
   std::string step = "trigger " + a.trigger;
   // Before the frame rate: arv_camera_set_trigger turns AcquisitionFrameRateEnable off.
-  if (a.trigger == "free")
-    arv_camera_clear_triggers(camera_, &e);
-  else
+  // A camera without triggers is free running already.
+  if (a.trigger == "free") {
+    if (arv_camera_is_feature_available(camera_, "TriggerMode", nullptr))
+      arv_camera_clear_triggers(camera_, &e);
+  } else {
     arv_camera_set_trigger(camera_, a.trigger == "software" ? "Software" : a.trigger.c_str(), &e);
+  }
   if (!e && a.exposure_us > 0) {
     step = "exposure_us";
     arv_camera_set_exposure_time(camera_, a.exposure_us, &e);
