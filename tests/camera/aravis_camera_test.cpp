@@ -1,101 +1,23 @@
 // AravisCamera against Aravis' own fake GigE Vision camera, run in this process
-// on 127.0.0.1: the driver talks real GVCP/GVSP over loopback. The camera is
-// opened by address, so Aravis sends no discovery broadcast.
-#include <arv.h>
-#include <gtest/gtest.h>
-
-#include <atomic>
-#include <cstdio>
-#include <cstdlib>
-#include <cstring>
-#include <mutex>
+// on 127.0.0.1 (aravis_test_util.h: in a private network namespace where
+// permitted): the driver talks real GVCP/GVSP over loopback, opening the
+// camera by address.
 #include <thread>
 
-#include "camera_test_util.h"
+#include "aravis_test_util.h"
 #include "gonio/base/clock.h"
-#include "gonio/base/units.h"
-#include "gonio/camera/factory.h"
 #include "gonio/vision/frame_measurer.h"
-#include "gonio/vision/render.h"
 
 using namespace gonio::camera;
+using gonio::test::aravisConfig;
+using gonio::test::FakeGigECamera;
+using gonio::test::renderAt;
+using gonio::test::startOrSkip;
 using std::chrono::milliseconds;
 
 namespace {
 
 using gonio::base::kDeg;
-
-// The fake camera and the image it sends (copied into every frame it fills).
-class FakeGigECamera {
- public:
-  ~FakeGigECamera() { stop(); }
-  bool start() {
-    gv_ = arv_gv_fake_camera_new("127.0.0.1", "GONIO01");
-    if (gv_ == nullptr || !arv_gv_fake_camera_is_running(gv_)) return false;
-    arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(gv_), fill, this);
-    return true;
-  }
-  void stop() {
-    if (gv_) g_object_unref(gv_);
-    gv_ = nullptr;
-  }
-  void show(const cv::Mat& image) {
-    std::lock_guard lock(mu_);
-    image_ = image.clone();
-  }
-  int filled() const { return filled_.load(); }
-  // Each GVSP packet is lost with this probability (the fake camera does not resend).
-  void losePackets(double ratio) { g_object_set(gv_, "gvsp-lost-ratio", ratio, nullptr); }
-
- private:
-  static void fill(ArvBuffer* b, void* self, guint32, guint32, ArvPixelFormat) {
-    auto* me = static_cast<FakeGigECamera*>(self);
-    const int w = arv_buffer_get_image_width(b), h = arv_buffer_get_image_height(b);
-    auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(b, nullptr)));
-    std::lock_guard lock(me->mu_);
-    if (me->image_.cols == w && me->image_.rows == h && me->image_.isContinuous())
-      std::memcpy(data, me->image_.data, static_cast<size_t>(w) * h);
-    else
-      std::memset(data, 0, static_cast<size_t>(w) * h);
-    ++me->filled_;
-  }
-
-  ArvGvFakeCamera* gv_ = nullptr;
-  std::mutex mu_;
-  cv::Mat image_;
-  std::atomic<int> filled_{0};
-};
-
-// The in-plane scene (half size and cheap unless full) rendered at an angle.
-cv::Mat renderAt(double angle_deg, bool full = false) {
-  const CameraConfig s = gonio::test::syntheticConfig(!full);
-  return gonio::vision::renderTarget(s.synthetic.camera, s.synthetic.target,
-                                     s.synthetic.axis.camFromTarget(angle_deg * kDeg),
-                                     s.synthetic.render)
-      .image;
-}
-
-CameraConfig aravisConfig(int width, int height) {
-  CameraConfig c;
-  c.id = "gige0";
-  c.backend = "aravis";
-  c.aravis.device = "127.0.0.1";
-  c.aravis.width = width;
-  c.aravis.height = height;
-  c.aravis.frame_rate = 50;
-  c.aravis.buffers = 4;
-  c.aravis.lost_after_ms = 600;
-  c.aravis.reopen_every_ms = 200;
-  return c;
-}
-
-// Starts the fake camera (or exits 77, saying why: the test cannot run here).
-void startOrSkip(FakeGigECamera* fake) {
-  if (fake->start()) return;
-  std::printf("skip: Aravis' fake GigE Vision camera cannot run on 127.0.0.1 here\n");
-  std::fflush(stdout);
-  std::_Exit(77);
-}
 
 class AravisCameraTest : public ::testing::Test {
  protected:
@@ -104,6 +26,7 @@ class AravisCameraTest : public ::testing::Test {
     image_ = image;
     fake_.show(image_);
     startOrSkip(&fake_);
+    if (HasFatalFailure()) return;
     cam_ = makeCamera(aravisConfig(image_.cols, image_.rows), &why_);
     ASSERT_TRUE(cam_) << why_;
     ASSERT_TRUE(cam_->start()) << cam_->error();
@@ -147,6 +70,7 @@ TEST(AravisCameraAngles, MeasuredAngleIsTheRenderedAngle) {
   FakeGigECamera fake;
   fake.show(renderAt(0, true));
   startOrSkip(&fake);
+  if (::testing::Test::HasFatalFailure()) return;
   auto cam = makeCamera(aravisConfig(640, 480));
   ASSERT_TRUE(cam && cam->start()) << (cam ? cam->error() : "no camera");
   const CameraConfig scene = gonio::test::syntheticConfig(false);
@@ -269,9 +193,20 @@ TEST(AravisCameraConfig, BadOptionsAreNamed) {
   CameraConfig c = aravisConfig(320, 240);
   c.aravis.pixel_format = "RGB8";
   c.aravis.buffers = 0;
+  c.aravis.trigger = "Line 1";
+  c.aravis.packet_size = 100;
+  c.aravis.socket_buffer_bytes = 10;
+  c.aravis.stream_priority = "max";
   const std::string w = c.validate();
   EXPECT_NE(w.find("pixel_format 'RGB8'"), std::string::npos) << w;
   EXPECT_NE(w.find("buffers must be 1 to 64 (got 0)"), std::string::npos) << w;
+  EXPECT_NE(w.find("trigger 'Line 1' is not free, software or an input line"), std::string::npos)
+      << w;
+  EXPECT_NE(w.find("packet_size must be 0 (negotiate) or 220 to 65500 bytes (got 100)"),
+            std::string::npos)
+      << w;
+  EXPECT_NE(w.find("socket_buffer_bytes must be 0 (four frames) or 4096"), std::string::npos) << w;
+  EXPECT_NE(w.find("stream_priority 'max'"), std::string::npos) << w;
 }
 
 TEST(AravisCameraConfig, NoCameraAtTheAddressIsAClearStartError) {
