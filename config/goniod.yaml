@@ -69,11 +69,18 @@ axes:
       mismatch_floor_px: 0.1                      # corner noise floor (px RMS per point) of the
                                                   # moved-camera test; the calibration's rms_px if larger
       mismatch_p: 1.0e-6                          # its false-alarm probability per frame
-    rate:
-      accel_noise_deg_s2: 1.0                     # Kalman process noise: lower = smoother rate, more lag
+    rate:                                         # a bank of Kalman filters, 16 down to 0.5 Hz (issue 12)
+      rate_bandwidth_hz: 16                       # the rate follows motion up to about this frequency
+                                                  # without lag; lower = less rate noise, more lag on
+                                                  # fast motion. No setting delays a steady
+                                                  # acceleration (delay 0); the lag on a 1 Hz sine
+                                                  # and the noise on a hold, 60 fps, 0.003 deg answers
+                                                  # (bench/README.md, "Issue 12"):
+                                                  #   32: 0.2 ms, 0.03 deg/s   16: 0.5 ms, 0.02 deg/s
+                                                  #    8: 1.5 ms, 0.02 deg/s    4: 4 ms, 0.02 deg/s
+                                                  # (accel_noise_deg_s2 of the old filter is refused)
       min_updates: 3                              # the rate is invalid until this many answers since a
-      max_rate_sigma_deg_s: 1.0                   # (re)start and its 1-sigma is at most this; raise it
-                                                  # with accel_noise_deg_s2 (10 needs about 2)
+      max_rate_sigma_deg_s: 5.0                   # (re)start and its 1-sigma is at most this
     detector:
       min_spacing_px: 6
 

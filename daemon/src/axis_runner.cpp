@@ -224,6 +224,7 @@ void AxisRunner::measureFrame(MeasureState* st, const camera::Frame& f, bus::Mea
   if (m->angle_deg == -180.0) m->angle_deg = 180.0;
   m->rate_valid = m->valid && st->filter.converged();  // not at start, after a reload or a jump
   m->rate_deg_s = m->rate_valid ? dir * st->filter.rate() / kDeg : 0.0;
+  if (m->rate_valid) m->rate_sigma_deg_s = st->filter.rateSigma() / kDeg;  // NaN otherwise
   m->sigma_deg = r.sigma_rad / kDeg;
   ++ok_;
   if (out.tracked) ++tracked_;

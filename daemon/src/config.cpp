@@ -203,9 +203,15 @@ void readEstimator(Section e, vision::AngleEstimatorOptions* o) {
 
 // The file speaks degrees; the filter radians.
 void readRate(Section r, vision::RateFilterOptions* o) {
-  double accel_deg = o->accel_noise_rad_s2 / kDeg;
-  r.get("accel_noise_deg_s2", &accel_deg);
-  o->accel_noise_rad_s2 = accel_deg * kDeg;
+  // The constant-velocity filter's knob has no meaning for the bank that
+  // replaced it (issue 12): refuse it rather than ignore a tuning.
+  if (r.has("accel_noise_deg_s2")) {
+    r.fail("accel_noise_deg_s2",
+           "no longer used (the rate filter is now judged by its total error); set "
+           "rate_bandwidth_hz instead (default 16: the rate follows motion up to about 16 Hz "
+           "without lag; lower it for less rate noise, see config/goniod.yaml)");
+  }
+  r.get("rate_bandwidth_hz", &o->bandwidth_hz);
   r.get("min_updates", &o->min_updates);
   double max_sigma_deg = o->max_rate_sigma_rad_s / kDeg;
   r.get("max_rate_sigma_deg_s", &max_sigma_deg);

@@ -9,19 +9,19 @@ namespace gonio::daemon {
 const char* SessionLog::header() {
   return "axis,counter,sequence,t_capture_wall_ns,t_capture_mono_ns,t_arrival_mono_ns,t_result_"
          "mono_ns,t_published_mono_ns,valid,angle_deg,rate_deg_s,sigma_deg,points,status,truth_"
-         "angle_deg,rate_valid\n";
+         "angle_deg,rate_valid,rate_sigma_deg_s\n";
 }
 
 namespace {
 
 int printRow(char* buf, size_t size, const bus::Measurement& m, std::int64_t t_published_mono_ns) {
   return std::snprintf(
-      buf, size, "%d,%u,%llu,%lld,%lld,%lld,%lld,%lld,%d,%.6f,%.6f,%.6f,%u,%u,%.6f,%d\n", m.axis,
-      m.counter, static_cast<unsigned long long>(m.sequence),
+      buf, size, "%d,%u,%llu,%lld,%lld,%lld,%lld,%lld,%d,%.6f,%.6f,%.6f,%u,%u,%.6f,%d,%.6f\n",
+      m.axis, m.counter, static_cast<unsigned long long>(m.sequence),
       static_cast<long long>(m.t_capture_wall_ns), static_cast<long long>(m.t_capture_mono_ns),
       static_cast<long long>(m.t_arrival_mono_ns), static_cast<long long>(m.t_result_mono_ns),
       static_cast<long long>(t_published_mono_ns), m.valid ? 1 : 0, m.angle_deg, m.rate_deg_s,
-      m.sigma_deg, m.points, m.status, m.truth_angle_deg, m.rate_valid ? 1 : 0);
+      m.sigma_deg, m.points, m.status, m.truth_angle_deg, m.rate_valid ? 1 : 0, m.rate_sigma_deg_s);
 }
 
 }  // namespace

@@ -43,6 +43,7 @@ std::vector<Measurement> testMeasurements() {
     m.status = kStatusOk;
     m.angle_deg = -179.5 + i * 9.2345678;
     m.rate_deg_s = -50.0 + i * 2.5001;
+    m.rate_sigma_deg_s = 0.0123 * i;
     m.sigma_deg = 0.0005 * i;
     m.points = static_cast<std::uint16_t>(48 - i % 7);
     ms.push_back(m);
@@ -68,6 +69,8 @@ std::vector<Measurement> testMeasurements() {
   ms[17].status = kStatusOk | kStatusCalibrationMismatch;
   ms[18].status = kStatusCalibrationMismatch | kStatusUncertain;
   ms[18].valid = false;
+  ms[19].rate_sigma_deg_s = 1e3;  // saturates: "65.535 or more"
+  ms[20].rate_sigma_deg_s = nan;
   return ms;
 }
 
@@ -107,11 +110,13 @@ int main(int argc, char** argv) {
     std::printf(
         "{\"axis\": %d, \"counter\": %u, \"t_capture_mono_ns\": %lld, \"t_result_mono_ns\": %lld, "
         "\"t_capture_wall_ns\": %lld, \"valid\": %s, \"angle_deg\": %s, \"rate_deg_s\": %s, "
-        "\"sigma_deg\": %s, \"points\": %u, \"status\": %u, \"rate_valid\": %s}\n",
+        "\"sigma_deg\": %s, \"points\": %u, \"status\": %u, \"rate_valid\": %s, "
+        "\"rate_sigma_deg_s\": %s}\n",
         m.axis, m.counter, static_cast<long long>(m.t_capture_mono_ns),
         static_cast<long long>(m.t_result_mono_ns), static_cast<long long>(m.t_capture_wall_ns),
         m.valid ? "true" : "false", num(m.angle_deg).c_str(), num(m.rate_deg_s).c_str(),
-        num(m.sigma_deg).c_str(), m.points, m.status, m.rate_valid ? "true" : "false");
+        num(m.sigma_deg).c_str(), m.points, m.status, m.rate_valid ? "true" : "false",
+        num(m.rate_sigma_deg_s).c_str());
   }
   // The command frames a bench would send (CMD is in the DBC too).
   const CanCommand commands[] = {

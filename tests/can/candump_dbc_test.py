@@ -113,12 +113,25 @@ def check_rate_frame(ctx, m, ok, r, r_named):
     check(abs(r["Latency"] - lat * 0.01) < 1e-9, f"{ctx}: Latency {r['Latency']} != {lat * 0.01}")
 
 
+def check_rate_sigma_frame(ctx, m, ok, s, s_named):
+    """RATESIGMA: the rate's 1-sigma; "Unknown" whenever the rate is Invalid."""
+    sg = m["rate_sigma_deg_s"]
+    rate_ok = finite(m["rate_deg_s"]) and ok and m["rate_valid"]
+    if not rate_ok or not finite(sg) or sg < 0 or round_half_away(sg / 1e-3) >= 65535:
+        check(str(s_named["RateSigma"]) == "Unknown", f"{ctx}: RateSigma {s_named['RateSigma']}")
+    else:
+        want = round_half_away(sg / 1e-3) * 1e-3
+        check(abs(s["RateSigma"] - want) < 1e-9, f"{ctx}: RateSigma {s['RateSigma']} != {want}")
+    check(s["Reserved"] == 0, f"{ctx}: RATESIGMA Reserved {s['Reserved']}")
+
+
 def check_measurements(db, tag, extended, ms, lines, per):
     mismatch_seen = unknown_rate_next_to_ok = 0
     for i, m in enumerate(ms):
         decoded = decode_group(db, tag, extended, m, lines[per * i: per * i + per])
-        check(set(decoded) == {"ANGLE", "RATE", "TIME"}, f"{tag}: frames of measurement {i}: {sorted(decoded)}")
-        if set(decoded) != {"ANGLE", "RATE", "TIME"}:
+        kinds = {"ANGLE", "RATE", "TIME", "RATESIGMA"}
+        check(set(decoded) == kinds, f"{tag}: frames of measurement {i}: {sorted(decoded)}")
+        if set(decoded) != kinds:
             continue
         axis = m["axis"]
         for kind, (name, _, _) in decoded.items():
@@ -126,10 +139,12 @@ def check_measurements(db, tag, extended, ms, lines, per):
         _, a, a_named = decoded["ANGLE"]
         _, r, r_named = decoded["RATE"]
         _, t, _ = decoded["TIME"]
+        _, s, s_named = decoded["RATESIGMA"]
         ctx = f"{tag} measurement {i} {m}"
         ok = check_angle_frame(ctx, m, a, a_named)
         check_rate_frame(ctx, m, ok, r, r_named)
-        for sig in (a, r, t):
+        check_rate_sigma_frame(ctx, m, ok, s, s_named)
+        for sig in (a, r, t, s):
             check(sig["Counter"] == m["counter"] % 256, f"{ctx}: Counter {sig['Counter']}")
         check(t["CaptureTime"] == m["t_capture_wall_ns"] // 1000, f"{ctx}: CaptureTime {t['CaptureTime']}")
         mismatch_seen += a["CalibrationMismatch"] == 1
@@ -189,7 +204,7 @@ def run(helper, dbc_path, extended, workdir):
     cmds = [r["command"] for r in rows if "command" in r]
     db = cantools.database.load_file(dbc_path)  # strict: overlapping/oversized signals refused
     lines = open(log).read().splitlines()
-    per = 3
+    per = 4  # ANGLE, RATE, TIME, RATESIGMA
     check(len(lines) == per * len(ms) + len(cmds), f"{len(lines)} lines for {len(ms)} measurements")
     check(len(cmds) > 0, "no command frames")
     tag = "ext" if extended else "std"

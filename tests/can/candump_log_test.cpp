@@ -68,8 +68,9 @@ TEST(CandumpLog, WritesEveryLineImmediately) {
   EXPECT_EQ(text,
             "(1700000000.000001) can0 120#983A000001000000\n"
             "(1700000000.000002) can0 121#0000000000000000\n"
-            "(1700000000.000003) can0 122#0000000000000000\n");
-  EXPECT_EQ(w->counters().frames_written, 3u);
+            "(1700000000.000003) can0 122#0000000000000000\n"
+            "(1700000000.000004) can0 123#FFFF000000000000\n");  // no rate sigma given: unknown
+  EXPECT_EQ(w->counters().frames_written, 4u);
   EXPECT_EQ(w->counters().write_errors, 0u);
 }
 

@@ -35,6 +35,7 @@ Measurement goodMeasurement() {
   m.rate_valid = true;
   m.angle_deg = -12.34567;
   m.rate_deg_s = 3.1415;
+  m.rate_sigma_deg_s = 0.2714;
   m.sigma_deg = 0.0021;
   m.points = 48;
   m.status = kStatusOk;
@@ -44,7 +45,7 @@ Measurement goodMeasurement() {
 TEST(CanEncoder, RoundTripsEverySignal) {
   const CanEncoder enc(CanEncoderConfig{});
   const CanFrames frames = enc.encode(goodMeasurement());
-  ASSERT_EQ(frames.size(), 3u);
+  ASSERT_EQ(frames.size(), 4u);
   const CanFrame& a = frames[0];
   EXPECT_EQ(a.id, 0x120u);
   EXPECT_FALSE(a.extended);
@@ -65,6 +66,12 @@ TEST(CanEncoder, RoundTripsEverySignal) {
   EXPECT_EQ(t.id, 0x122u);
   EXPECT_EQ(le(t, 0, 7), 1'700'000'000'123'456u);
   EXPECT_EQ(t.data[7], 1234 % 256);
+
+  const CanFrame& s = frames[3];
+  EXPECT_EQ(s.id, 0x123u);
+  EXPECT_EQ(le(s, 0, 2), 271u);  // 0.2714 deg/s / 0.001, rounded
+  EXPECT_EQ(le(s, 2, 5), 0u);
+  EXPECT_EQ(s.data[7], 1234 % 256);
 }
 
 TEST(CanEncoder, OptionalFramesCanBeLeftOut) {
@@ -155,6 +162,7 @@ TEST(CanEncoder, RateIsInvalidUnlessKnownAndTheAngleOk) {
   EXPECT_EQ(le(f[0], 4, 2), kStatusOk) << "the angle itself is fine";
   EXPECT_EQ(sle(f[1], 0, 3), kRateInvalidRaw);
   EXPECT_EQ(le(f[1], 3, 2), 21u) << "sigma and latency still go out";
+  EXPECT_EQ(le(f[3], 0, 2), kSigmaUnknownRaw) << "no rate, no rate sigma";
 
   for (auto spoil : {+[](Measurement& x) { x.valid = false; },
                      +[](Measurement& x) { x.status = kStatusOk | kStatusStale; },
@@ -165,6 +173,7 @@ TEST(CanEncoder, RateIsInvalidUnlessKnownAndTheAngleOk) {
     f = enc.encode(m);
     EXPECT_EQ(le(f[0], 4, 2) & kStatusOk, 0u);
     EXPECT_EQ(sle(f[1], 0, 3), kRateInvalidRaw);
+    EXPECT_EQ(le(f[3], 0, 2), kSigmaUnknownRaw);
   }
   m = goodMeasurement();
   EXPECT_EQ(sle(enc.encode(m)[1], 0, 3), 3142) << "3.1415 deg/s, known: published";
@@ -215,10 +224,11 @@ TEST(CanEncoder, IdsFollowBaseStrideAndWidth) {
   Measurement m = goodMeasurement();
   m.axis = 2;
   CanFrames f = CanEncoder(c).encode(m);
-  ASSERT_EQ(f.size(), 3u);
+  ASSERT_EQ(f.size(), 4u);
   EXPECT_EQ(f[0].id, 0x340u);
   EXPECT_EQ(f[1].id, 0x341u);
   EXPECT_EQ(f[2].id, 0x342u);
+  EXPECT_EQ(f[3].id, 0x343u);
 
   c.extended_ids = true;
   c.base_id = 0x18FF1000;

@@ -115,7 +115,7 @@ axes:
     direction: -1
     tracking: false
     camera: {backend: folder, path: frames, fps: 12}
-    rate: {accel_noise_deg_s2: 180}
+    rate: {rate_bandwidth_hz: 4.5, max_rate_sigma_deg_s: 2}
   - name: flap
     calibration: /abs/flap.yaml
     camera: {backend: folder, path: /abs/frames}
@@ -133,7 +133,8 @@ outputs:
   EXPECT_FALSE(c->axes[0].tracking);
   EXPECT_EQ(c->axes[0].camera.path, dir / "frames");
   EXPECT_EQ(c->axes[0].camera.fps, 12);
-  EXPECT_NEAR(c->axes[0].rate.accel_noise_rad_s2, M_PI, 1e-12);
+  EXPECT_EQ(c->axes[0].rate.bandwidth_hz, 4.5);
+  EXPECT_NEAR(c->axes[0].rate.max_rate_sigma_rad_s, 2 * M_PI / 180, 1e-12);
   EXPECT_EQ(c->axes[1].calibration_path, "/abs/flap.yaml");
   EXPECT_EQ(c->can.transport, "socketcan");
   EXPECT_EQ(c->can.encoder.base_id, 0x120u);
@@ -160,4 +161,22 @@ axes:
   EXPECT_EQ(c.error().rfind(path + ": axes[0].direction: must be an integer", 0), 0u) << c.error();
   EXPECT_NE(c.error().find("and 2 more problems: typo_key: unknown key; ...)"), std::string::npos)
       << c.error();
+}
+
+TEST(LoadConfig, TheOldRateKeyIsRefusedWithItsReplacement) {
+  // accel_noise_deg_s2 tuned the constant-velocity filter issue 12 replaced:
+  // ignoring it would silently drop a user's tuning.
+  TempDir dir;
+  const std::string path = dir / "goniod.yaml";
+  writeText(path, R"(axes:
+  - name: rudder
+    calibration: c.yaml
+    camera: {backend: folder, path: f}
+    rate: {accel_noise_deg_s2: 1.0}
+)");
+  auto c = loadConfig(path);
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.error().find("axes[0].rate.accel_noise_deg_s2: no longer used"), std::string::npos)
+      << c.error();
+  EXPECT_NE(c.error().find("rate_bandwidth_hz"), std::string::npos) << c.error();
 }

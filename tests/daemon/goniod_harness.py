@@ -155,6 +155,7 @@ def read_session(path):
                 "valid": r["valid"] == "1", "angle": float(r["angle_deg"]), "rate": float(r["rate_deg_s"]),
                 "sigma": float(r["sigma_deg"]), "points": int(r["points"]), "status": int(r["status"]),
                 "truth": float(r["truth_angle_deg"]), "rate_valid": r.get("rate_valid") == "1",
+                "rate_sigma": float(r.get("rate_sigma_deg_s", "nan")),
             })
     return rows
 

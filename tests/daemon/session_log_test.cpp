@@ -35,6 +35,7 @@ Measurement sample(int axis, std::uint64_t sequence) {
   m.rate_valid = true;
   m.angle_deg = -12.3456786;
   m.rate_deg_s = 0.5;
+  m.rate_sigma_deg_s = 0.125;
   m.sigma_deg = 0.0021;
   m.points = 42;
   m.status = 1;
@@ -65,6 +66,7 @@ TEST(SessionLog, RowHasOneFieldPerColumnWithTheValues) {
   EXPECT_EQ(field("points"), "42");
   EXPECT_EQ(field("valid"), "1");
   EXPECT_EQ(field("rate_valid"), "1");
+  EXPECT_EQ(field("rate_sigma_deg_s"), "0.125000");
 }
 
 TEST(SessionLog, NewFileGetsTheHeaderAndAReopenAppends) {
@@ -97,7 +99,8 @@ TEST(SessionLog, HugeValuesAreWrittenWhole) {
   const auto fields = split(row.substr(0, row.size() - 1), ',');
   ASSERT_EQ(fields.size(), split(SessionLog::header(), ',').size());
   EXPECT_EQ(std::strtod(fields[9].c_str(), nullptr), 1e300);  // angle_deg
-  EXPECT_EQ(fields.back(), "1");                              // rate_valid, after it
+  EXPECT_EQ(fields[fields.size() - 2], "1");                  // rate_valid, after it
+  EXPECT_EQ(fields.back(), "0.125000");                       // rate_sigma_deg_s, last
   // And so does the log (its row buffer is too short for it).
   TempDir dir;
   {

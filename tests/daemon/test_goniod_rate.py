@@ -6,8 +6,11 @@ rate filter has no rate at start, after the reload and after every jump; the
 first two ok answers after each of these must carry the "rate invalid" value
 on CAN (cantools, config/gonio.dbc: Rate = "Invalid") and on Modbus (pymodbus:
 rate_valid = 0, rate NaN), and every other ok answer a known rate (on a hold:
-near 0 deg/s). The session log says which answer is which; CAN and Modbus
-must agree with it frame by frame."""
+near 0 deg/s, the true rate, within a few of its published 1-sigma). The
+rate's sigma (issue 12) goes out beside it: RATESIGMA on CAN ("Unknown" with
+an invalid rate), input registers 28-29 on Modbus (NaN with an invalid rate)
+and the session log's rate_sigma_deg_s. The session log says which answer is
+which; CAN and Modbus must agree with it frame by frame."""
 import math
 import os
 import shutil
@@ -30,6 +33,7 @@ FPS = 15
 UNKNOWN_AFTER_EVENT = 2  # RateFilterOptions::min_updates - 1: answers without a rate
 FAULT_BITS = 0x1FE  # NoTarget .. Disabled, CalibrationMismatch
 RATE_VALID_REG = 27
+RATE_SIGMA_REG = 28  # float32, 2 registers
 
 
 def config(tmp, port):
@@ -44,13 +48,15 @@ def poll_modbus(port, stop, samples):
     while not stop.is_set() and not c.connect():  # from before goniod serves: see its first answers
         time.sleep(0.01)
     while not stop.is_set():
-        rr = c.read_input_registers(0, count=RATE_VALID_REG + 1, device_id=1)
+        rr = c.read_input_registers(0, count=RATE_SIGMA_REG + 2, device_id=1)
         if not rr.isError():
             r = rr.registers
             samples.append({
                 "counter": c.convert_from_registers(r[10:12], c.DATATYPE.UINT32, word_order="big"),
                 "rate": c.convert_from_registers(r[4:6], c.DATATYPE.FLOAT32, word_order="big"),
-                "status": r[8], "stale": r[18], "valid": r[19], "rate_valid": r[RATE_VALID_REG]})
+                "status": r[8], "stale": r[18], "valid": r[19], "rate_valid": r[RATE_VALID_REG],
+                "rate_sigma": c.convert_from_registers(r[RATE_SIGMA_REG:RATE_SIGMA_REG + 2],
+                                                       c.DATATYPE.FLOAT32, word_order="big")})
         time.sleep(0.004)
     c.close()
 
@@ -138,6 +144,16 @@ def check_session(ok_rows, found, want):
                  f"events {found}")
         if r["rate_valid"] and abs(r["rate"]) > 0.5:
             fail(f"ok answer {k} on a hold has a rate of {r['rate']} deg/s")
+        if r["rate_valid"] and not 0 < r["rate_sigma"] < 5:
+            fail(f"ok answer {k}: a known rate with a rate sigma of {r['rate_sigma']} deg/s")
+        if not r["rate_valid"] and not math.isnan(r["rate_sigma"]):
+            fail(f"ok answer {k}: an unknown rate with a rate sigma of {r['rate_sigma']} deg/s")
+    # The truth on a hold is 0 deg/s: the published sigma must cover the error
+    # (RMS(error / sigma) at most 1.5; the bench finds 0.4-0.7 on holds).
+    z = [r["rate"] / r["rate_sigma"] for r in ok_rows if r["rate_valid"]]
+    rms_z = math.sqrt(sum(v * v for v in z) / max(1, len(z)))
+    if not z or rms_z > 1.5:
+        fail(f"RMS(rate error / rate sigma) on holds is {rms_z:.2f} over {len(z)} answers")
     # Events checked in full (not within the settling of another: the start may
     # meet a jump): the reload and at least two of the start and the jumps.
     full = {kind: sum(1 for k in ks if all(want[j] for j in range(k, k + UNKNOWN_AFTER_EVENT)))
@@ -148,18 +164,19 @@ def check_session(ok_rows, found, want):
 
 
 def check_can(tmp, rows):
-    """Every publish is ANGLE, RATE, TIME in the session log's order."""
+    """Every publish is ANGLE, RATE, TIME, RATESIGMA in the session log's order."""
     db = cantools.database.load_file(DBC)
     frames = read_candump(os.path.join(tmp, "can.log"))
-    if len(frames) != 3 * len(rows):
+    per = 4
+    if len(frames) != per * len(rows):
         fail(f"{len(frames)} CAN frames for {len(rows)} session rows")
     unknown_seen = 0
     for i, r in enumerate(rows):
         dec = {}
-        for _, fid, data in frames[3 * i:3 * i + 3]:
+        for _, fid, data in frames[per * i:per * i + per]:
             msg = db.get_message_by_frame_id(fid)
             dec[msg.name] = msg.decode(data, decode_choices=True)
-        a, rate = dec["GONIO_A0_ANGLE"], dec["GONIO_A0_RATE"]
+        a, rate, sig = dec["GONIO_A0_ANGLE"], dec["GONIO_A0_RATE"], dec["GONIO_A0_RATESIGMA"]
         if a["Counter"] != r["counter"] % 256 or rate["Counter"] != r["counter"] % 256:
             fail(f"CAN publish {i} has counter {a['Counter']}, the session row {r['counter']}")
         ok = is_ok(r)
@@ -168,9 +185,13 @@ def check_can(tmp, rows):
         if ok and r["rate_valid"]:
             if str(rate["Rate"]) == "Invalid" or abs(rate["Rate"] - r["rate"]) > 0.0005 + 1e-6:
                 fail(f"CAN Rate {rate['Rate']} for a known rate of {r['rate']} (counter {r['counter']})")
+            if str(sig["RateSigma"]) == "Unknown" or abs(sig["RateSigma"] - r["rate_sigma"]) > 0.0005 + 1e-6:
+                fail(f"CAN RateSigma {sig['RateSigma']} for a rate sigma of {r['rate_sigma']}")
         else:
             if str(rate["Rate"]) != "Invalid":
                 fail(f"CAN Rate {rate['Rate']} for an unknown rate (counter {r['counter']}, ok {ok})")
+            if str(sig["RateSigma"]) != "Unknown":
+                fail(f"CAN RateSigma {sig['RateSigma']} for an unknown rate (counter {r['counter']})")
             unknown_seen += ok
     return unknown_seen
 
@@ -192,8 +213,11 @@ def check_modbus(samples, rows, ok_rows, found, want):
             known += 1
             if abs(s["rate"] - r["rate"]) > 1e-4:
                 fail(f"Modbus rate {s['rate']} for a known rate of {r['rate']}")
-        elif not math.isnan(s["rate"]):
-            fail(f"Modbus rate {s['rate']} (not NaN) for an unknown rate (sample {s})")
+            if abs(s["rate_sigma"] - r["rate_sigma"]) > 1e-4:
+                fail(f"Modbus rate sigma {s['rate_sigma']} for a rate sigma of {r['rate_sigma']}")
+        elif not math.isnan(s["rate"]) or not math.isnan(s["rate_sigma"]):
+            fail(f"Modbus rate {s['rate']} / sigma {s['rate_sigma']} (not NaN) for an unknown rate "
+                 f"(sample {s})")
         if s["counter"] in unknown_counters and s["valid"] == 1:
             seen_unknown.add(s["counter"])
     if known < 20:

@@ -51,6 +51,7 @@ gm::AxisSnapshot freshSnapshot(std::int64_t t_capture_ns) {
   a.has_measurement = true;
   a.m.angle_deg = -12.3456;
   a.m.rate_deg_s = 1.5;
+  a.m.rate_sigma_deg_s = 0.25;
   a.m.sigma_deg = 0.002;
   a.m.points = 48;
   a.m.status = gonio::bus::kStatusOk;
@@ -81,12 +82,13 @@ TEST(ModbusBlock, FreshMeasurementEncodesEveryField) {
   EXPECT_EQ(b[reg::kStale], 0);
   EXPECT_EQ(b[reg::kValid], 1);
   EXPECT_EQ(b[reg::kRateValid], 1);
+  EXPECT_FLOAT_EQ(gm::getF32(b + reg::kRateSigmaF32, WordOrder::kHighFirst), 0.25f);
   EXPECT_EQ(gm::getU64(b + reg::kCaptureWallUsU64, WordOrder::kHighFirst), 1700000000123456ull);
   EXPECT_EQ(b[reg::kAxis], 3);
   EXPECT_EQ(b[reg::kStaleTimeoutMs], 200);
   EXPECT_EQ(b[reg::kDirection], 1);
   EXPECT_EQ(b[reg::kEnable], 1);
-  for (int i = reg::kRateValid + 1; i < reg::kTareCommand; ++i) EXPECT_EQ(b[i], 0) << i;
+  for (int i = reg::kRateSigmaF32 + 2; i < reg::kTareCommand; ++i) EXPECT_EQ(b[i], 0) << i;
   for (int i = reg::kUsed; i < reg::kStride; ++i) EXPECT_EQ(b[i], 0) << i;
 }
 
@@ -103,6 +105,8 @@ TEST(ModbusBlock, UnknownRateIsNanWithItsFlagCleared) {
   EXPECT_EQ(b[reg::kRateValid], 0);
   EXPECT_TRUE(std::isnan(gm::getF32(b + reg::kRateF32, WordOrder::kHighFirst)));
   EXPECT_EQ(b[reg::kRateF32], 0x7FC0) << "the quiet NaN 0x7FC00000, high word first";
+  EXPECT_TRUE(std::isnan(gm::getF32(b + reg::kRateSigmaF32, WordOrder::kHighFirst)))
+      << "no sigma for a rate that is not known";
 
   a = freshSnapshot(1000);
   gm::encodeAxisBlock(a, 0, 1000 + 201000000, 200, WordOrder::kLowFirst, b);  // stale at read time

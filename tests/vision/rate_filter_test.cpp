@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <random>
 
@@ -63,8 +64,8 @@ TEST(RateFilterConvergence, UnknownAtStartKnownAfterMinUpdates) {
 }
 
 TEST(RateFilterConvergence, WaitsForTheRateSigmaOnNoisyAnswers) {
-  // 0.05 deg answers at 500 fps: two of them give a rate of sigma ~35 deg/s;
-  // the filter must wait until its covariance says the rate is within 1 deg/s.
+  // 0.05 deg answers at 500 fps: three of them give a rate of sigma ~60 deg/s;
+  // the filter must wait until its covariance says the rate is within 5 deg/s.
   RateFilterOptions o;
   RateFilter f(o);
   std::mt19937_64 rng(7);
@@ -91,7 +92,7 @@ TEST(RateFilterConvergence, AJumpMakesTheRateUnknownUntilItReconverges) {
   feedRamp(f, 0, 60, 0, rate);
   ASSERT_TRUE(f.converged());
   // A step of 10 deg between two frames (tare, a bump, a re-lock): 300 deg/s
-  // for one frame is no constant-velocity motion.
+  // for one frame is no motion the bank can explain.
   const double t = 60 / kFps, jumped = rate * t + 10 * kDeg;
   f.update(t, jumped, kSigma);
   EXPECT_FALSE(f.converged());
@@ -122,7 +123,7 @@ TEST(RateFilterConvergence, ResetAndGapsMakeTheRateUnknown) {
 
 TEST(RateFilterConvergence, OrdinaryMotionNeverRestartsIt) {
   // A 20 deg, 0.5 Hz sine (63 deg/s peak, 197 deg/s^2 peak) with noise at
-  // 30 fps: far beyond the model's 1 deg/s^2 accelerations, yet no jump.
+  // 30 fps: fast motion, yet no jump.
   RateFilter f;
   std::mt19937_64 rng(3);
   std::normal_distribution<double> noise(0, kSigma);
@@ -130,33 +131,38 @@ TEST(RateFilterConvergence, OrdinaryMotionNeverRestartsIt) {
   for (int k = 0; k < 30 * 20; ++k) {
     const double t = k / kFps;
     f.update(t, 20 * kDeg * std::sin(2 * M_PI * 0.5 * t) + noise(rng), kSigma);
-    if (k >= 2 && !f.converged()) ++unknown;
+    if (k >= 2 && !f.converged()) ++unknown;  // converged from the third answer on
   }
   EXPECT_EQ(f.restarts(), 0);
   EXPECT_EQ(unknown, 0);
 }
 
 TEST(RateFilterConvergence, RateSigmaMatchesTheErrorOnItsOwnModel) {
-  // Truth drawn from the filter's model (white acceleration of density q):
-  // the reported rate sigma must then be the rate's real error.
+  // Truth drawn from a single model's own motion model (white jerk of the
+  // density its bandwidth sets): the reported rate sigma must then be the
+  // rate's real error.
   RateFilterOptions o;
-  o.accel_noise_rad_s2 = 5 * kDeg;
+  o.models = 1;
+  o.bandwidth_hz = 4;
   RateFilter f(o);
   std::mt19937_64 rng(11);
   std::normal_distribution<double> n01(0, 1);
-  const double dt = 1 / kFps, q = o.accel_noise_rad_s2 * o.accel_noise_rad_s2;
-  // Exact discretisation: [theta, omega] gets noise with covariance q [dt^3/3 dt^2/2; dt^2/2 dt].
-  const double l11 = std::sqrt(q * dt * dt * dt / 3), l21 = q * dt * dt / 2 / l11;
-  const double l22 = std::sqrt(q * dt - l21 * l21);
-  double theta = 0, omega = 10 * kDeg, s2 = 0, worst = 0;
+  const double dt = 1 / kFps, q = kSigma * kSigma * dt * std::pow(2 * M_PI * 4, 6);
+  // Exact discretisation of white jerk over dt, by its Cholesky factor.
+  Eigen::Matrix3d Q;
+  Q << std::pow(dt, 5) / 20, std::pow(dt, 4) / 8, std::pow(dt, 3) / 6, std::pow(dt, 4) / 8,
+      std::pow(dt, 3) / 3, dt * dt / 2, std::pow(dt, 3) / 6, dt * dt / 2, dt;
+  const Eigen::Matrix3d L = (q * Q).llt().matrixL();
+  Eigen::Vector3d x(0, 10 * kDeg, 0);
+  Eigen::Matrix3d F;
+  F << 1, dt, dt * dt / 2, 0, 1, dt, 0, 0, 1;
+  double s2 = 0, worst = 0;
   int count = 0;
   for (int k = 0; k < 30 * 200; ++k) {
-    const double a = n01(rng), b = n01(rng);
-    theta += omega * dt + l11 * a;
-    omega += l21 * a + l22 * b;
-    f.update(k * dt, theta + kSigma * n01(rng), kSigma);
+    x = F * x + L * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+    f.update(k * dt, x[0] + kSigma * n01(rng), kSigma);
     if (k < 100) continue;
-    const double z = (f.rate() - omega) / f.rateSigma();
+    const double z = (f.rate() - x[1]) / f.rateSigma();
     s2 += z * z;
     worst = std::max(worst, std::abs(z));
     ++count;
@@ -178,4 +184,130 @@ TEST(RateFilterOptions, ExplainsWhatIsWrong) {
   EXPECT_NE(o.validate().find("max_rate_sigma"), std::string::npos) << o.validate();
   o.max_rate_sigma_rad_s = std::nan("");
   EXPECT_NE(o.validate().find("max_rate_sigma"), std::string::npos) << o.validate();
+}
+
+// Issue 12: the rate judged by its total error (noise and lag) against the
+// true rate of synthetic trajectories, next to causal frame differencing of
+// the same noisy angles. Bounds from bench/README.md "Issue 12" (sigma
+// 0.003 deg), with a margin for the shorter runs here.
+namespace {
+
+struct Trajectory {
+  const char* name;
+  double (*theta)(double);
+  double (*omega)(double);
+};
+
+// Rate profile of a reversal: +-10 deg/s, turning over half a cosine of
+// 0.3 s every 2 s (bounded jerk, like a rig's drive).
+double reversalRate(double t) {
+  const double p = std::fmod(t, 4.0), r = 10 * kDeg;
+  if (p < 1.7) return r;
+  if (p < 2.0) return r * std::cos(M_PI * (p - 1.7) / 0.3);
+  if (p < 3.7) return -r;
+  return -r * std::cos(M_PI * (p - 3.7) / 0.3);
+}
+double reversalAngle(double t) {
+  const double p = std::fmod(t, 4.0), r = 10 * kDeg, k = 0.3 / M_PI;
+  if (p < 1.7) return r * p;
+  if (p < 2.0) return r * 1.7 + r * k * std::sin((p - 1.7) / k);
+  if (p < 3.7) return r * 1.7 - r * (p - 2.0);
+  return -r * k * std::sin((p - 3.7) / k);
+}
+
+const Trajectory kTrajectories[] = {
+    {"hold", [](double) { return 0.3; }, [](double) { return 0.0; }},
+    {"ramp 10 deg/s", [](double t) { return 10 * kDeg * t; }, [](double) { return 10 * kDeg; }},
+    {"sine 0.5 Hz 8 deg", [](double t) { return 8 * kDeg * std::sin(M_PI * t); },
+     [](double t) { return 8 * kDeg * M_PI * std::cos(M_PI * t); }},
+    {"sine 2 Hz 1 deg", [](double t) { return kDeg * std::sin(4 * M_PI * t); },
+     [](double t) { return kDeg * 4 * M_PI * std::cos(4 * M_PI * t); }},
+    {"reversals", reversalAngle, reversalRate},
+};
+
+struct Errors {
+  double filter = 0, differencing = 0, honesty = 0;  // RMS (rad/s, rad/s, 1)
+  int unknown = 0;                                   // samples without a rate after warm-up
+};
+
+// 12 s of the trajectory at fps; the first second is warm-up.
+Errors totalErrors(const Trajectory& tr, double fps, unsigned seed) {
+  RateFilter f;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0, kSigma);
+  double prev = 0, s_f = 0, s_d = 0, s_z = 0;
+  int n = 0;
+  Errors e;
+  for (int k = 0; k < 12 * fps; ++k) {
+    const double t = k / fps, z = tr.theta(t) + noise(rng), truth = tr.omega(t);
+    f.update(t, z, kSigma);
+    if (t >= 1) {
+      if (!f.converged()) {
+        ++e.unknown;
+      } else {
+        s_f += std::pow(f.rate() - truth, 2);
+        s_z += std::pow((f.rate() - truth) / f.rateSigma(), 2);
+        s_d += std::pow((z - prev) * fps - truth, 2);
+        ++n;
+      }
+    }
+    prev = z;
+  }
+  e.filter = std::sqrt(s_f / n), e.differencing = std::sqrt(s_d / n),
+  e.honesty = std::sqrt(s_z / n);
+  return e;
+}
+
+}  // namespace
+
+TEST(RateFilterTotalError, FarBelowFrameDifferencingOnEveryMotion) {
+  // {fps, the largest ratio to frame differencing on any motion}: the bench
+  // measures at most 0.35 (20 fps), 0.50 (60) and 0.36 (200).
+  for (const auto& [fps, bound] : {std::pair{20.0, 0.45}, {60.0, 0.6}, {200.0, 0.45}}) {
+    for (const Trajectory& tr : kTrajectories) {
+      const Errors e = totalErrors(tr, fps, 5);
+      EXPECT_EQ(e.unknown, 0) << tr.name << " at " << fps << " fps";
+      EXPECT_LT(e.filter, bound * e.differencing)
+          << tr.name << " at " << fps << " fps: filter " << e.filter / kDeg
+          << " deg/s, differencing " << e.differencing / kDeg;
+    }
+  }
+}
+
+TEST(RateFilterTotalError, TheOldFilterLostToDifferencingOnASine) {
+  // The motivating case of issue 12, now won: a 2 Hz, 1 deg sine at 200 fps,
+  // where the constant-velocity filter's lag (2.1 deg/s RMS) was worse than
+  // frame differencing's noise (0.9). The bank's error must be a third of it.
+  const Errors e = totalErrors(kTrajectories[3], 200, 9);
+  EXPECT_LT(e.filter, e.differencing / 2.5) << e.filter / kDeg << " vs " << e.differencing / kDeg;
+  EXPECT_LT(e.filter / kDeg, 0.45);
+}
+
+TEST(RateFilterTotalError, NoDelayOnAConstantAcceleration) {
+  // theta = a t^2 / 2: a filter with a delay D reads a (t - D). The
+  // constant-acceleration models have none; allow a tenth of a frame.
+  const double fps = 60, a = 50 * kDeg;
+  RateFilter f;
+  double sum = 0;
+  int n = 0;
+  for (int k = 0; k < 10 * fps; ++k) {
+    const double t = k / fps;
+    f.update(t, 0.5 * a * t * t, kSigma);
+    if (t > 2 && f.converged()) sum += a * t - f.rate(), ++n;
+  }
+  ASSERT_GT(n, 0);
+  const double delay_s = sum / n / a;
+  EXPECT_LT(std::abs(delay_s), 0.1 / fps) << "delay " << delay_s * 1e3 << " ms";
+}
+
+TEST(RateFilterTotalError, SigmaRoughlyHonestOnSmoothMotion) {
+  // RMS(error / sigma) over a hold, a ramp and the 0.5 Hz sine at 60 fps. The
+  // bench's range over every motion and frame rate is 0.4-2.9 (not met
+  // everywhere: holds read low, the 2 Hz sine at 200 fps high); on these it
+  // must stay within [0.5, 1.5].
+  for (int i = 0; i < 3; ++i) {
+    const Errors e = totalErrors(kTrajectories[i], 60, 3);
+    EXPECT_GT(e.honesty, 0.5) << kTrajectories[i].name;
+    EXPECT_LT(e.honesty, 1.5) << kTrajectories[i].name;
+  }
 }

@@ -14,39 +14,31 @@ namespace {
 using gonio::base::kDeg;
 }
 
-TEST(RateFilter, RateNoiseFarBelowFrameDifferencingOnASine) {
+TEST(RateFilter, RateErrorFarBelowFrameDifferencingOnASine) {
   // 10 deg amplitude, 0.2 Hz sine at 500 fps (the tracking rate), 0.002 deg
-  // measurement noise (what the image bench measures). Noise = the difference
-  // between the filter fed noisy and noise-free angles (its lag is separate).
-  RateFilterOptions o;
-  o.accel_noise_rad_s2 = 0.03;
-  RateFilter noisy(o), clean(o);
+  // measurement noise (what the image bench measures). Both rates are judged
+  // against the true rate (noise and lag together, issue 12).
+  RateFilter f;
   std::mt19937_64 rng(1);
   const double sigma = 0.002 * kDeg, fps = 500, A = 10 * kDeg, w = 2 * M_PI * 0.2;
   std::normal_distribution<double> n(0, sigma);
-  double prev = 0, s2_fd = 0, s2_kf = 0, s2_lag = 0;
+  double prev = 0, s2_fd = 0, s2_kf = 0;
   int count = 0;
   for (int k = 0; k < 500 * 20; ++k) {
     const double t = k / fps;
-    const double x = A * std::sin(w * t), z = x + n(rng);
-    noisy.update(t, z, sigma);
-    clean.update(t, x, sigma);
+    const double z = A * std::sin(w * t) + n(rng), truth = A * w * std::cos(w * t);
+    f.update(t, z, sigma);
     if (k > 1000) {
-      const double fd = (z - prev) * fps;
-      const double fd_clean = A * (std::sin(w * t) - std::sin(w * (t - 1 / fps))) * fps;
-      s2_fd += (fd - fd_clean) * (fd - fd_clean);
-      s2_kf += (noisy.rate() - clean.rate()) * (noisy.rate() - clean.rate());
-      const double lag = clean.rate() - A * w * std::cos(w * t);
-      s2_lag += lag * lag;
+      s2_fd += std::pow((z - prev) * fps - truth, 2);
+      s2_kf += std::pow(f.rate() - truth, 2);
       ++count;
     }
     prev = z;
   }
   const double rms_fd = std::sqrt(s2_fd / count), rms_kf = std::sqrt(s2_kf / count);
-  EXPECT_NEAR(rms_fd / kDeg, std::sqrt(2.0) * 0.002 * fps, 0.05);
+  EXPECT_NEAR(rms_fd / kDeg, std::sqrt(2.0) * 0.002 * fps, 0.05);  // its lag is 0.04 deg/s
   EXPECT_LT(rms_kf, rms_fd / 10) << "filter " << rms_kf / kDeg << " deg/s, differencing "
                                  << rms_fd / kDeg;
-  EXPECT_LT(std::sqrt(s2_lag / count) / kDeg, 0.15);  // 1.2 % of the 12.6 deg/s peak rate
 }
 
 TEST(RateFilter, FollowsAcrossTheSeamAndRestartsOnJumps) {

@@ -1,20 +1,78 @@
 #include "gonio/vision/rate_filter.h"
 
+#include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "gonio/vision/axis_model.h"
 
 namespace gonio::vision {
+namespace {
+
+constexpr double kRateVariance0 = 1e2;     // (rad/s)^2: unknown at a (re)start
+constexpr double kDerivativeGrowth = 1e2;  // and each further derivative 100 times more
+constexpr double kNoiseSmoothing = 0.05;   // per measurement: sigma and dt vary a little
+
+double factorial(int k) { return k <= 1 ? 1.0 : k * factorial(k - 1); }
+
+// n states [theta, omega, alpha, ...]: a polynomial of degree n-1 over dt.
+Eigen::MatrixXd transition(int n, double dt) {
+  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = i; j < n; ++j) F(i, j) = std::pow(dt, j - i) / factorial(j - i);
+  }
+  return F;
+}
+
+// White noise of density q on the n-th derivative over dt (exact discretisation).
+Eigen::MatrixXd processNoise(int n, double q, double dt) {
+  Eigen::MatrixXd Q(n, n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const int p = 2 * n - 1 - i - j;
+      Q(i, j) = q * std::pow(dt, p) / (factorial(n - 1 - i) * factorial(n - 1 - j) * p);
+    }
+  }
+  return Q;
+}
+
+// a - b with the angle component on the circle.
+Eigen::VectorXd difference(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  Eigen::VectorXd d = a - b;
+  d[0] = wrapAngle(d[0]);
+  return d;
+}
+
+}  // namespace
 
 std::string RateFilterOptions::validate() const {
-  if (!(accel_noise_rad_s2 > 0)) return "accel_noise must be positive";
+  if (!(bandwidth_hz > 0)) return "bandwidth_hz must be positive";
+  if (states < 2 || states > 5) return "states must be 2 to 5";
+  if (models < 1 || models > 6) return "models must be 1 to 6";
+  if (!(model_step > 1)) return "model_step must be above 1";
+  if (!(switch_rate_hz > 0)) return "switch_rate_hz must be positive";
   if (!(reset_gap_s > 0)) return "reset_gap must be positive";
   if (!(gate_sigmas > 1)) return "gate_sigmas must be above 1";
   if (!(jump_rad > 0)) return "jump must be positive";
-  if (min_updates < 2) return "min_updates must be at least 2 (one measurement gives no rate)";
+  if (min_updates < 3) return "min_updates must be at least 3 (a rate and an acceleration)";
   if (!(max_rate_sigma_rad_s > 0)) return "max_rate_sigma must be positive";
   return {};
+}
+
+RateFilter::RateFilter(const RateFilterOptions& options) : options_(options) {
+  options_.states = std::clamp(options_.states, 2, 5);  // validate() says why
+  x_ = Eigen::VectorXd::Zero(options_.states);
+  P_ = Eigen::MatrixXd::Zero(options_.states, options_.states);
+  bank_.resize(static_cast<size_t>(std::clamp(options_.models, 1, 6)));
+  double f = options_.bandwidth_hz;
+  for (size_t i = 0; i < bank_.size(); ++i) {
+    bank_[i].omega = 2 * M_PI * f;
+    bank_[i].order = i == 0 || options_.slow_states == 0
+                         ? options_.states
+                         : std::clamp(options_.slow_states, 2, options_.states);
+    f /= options_.model_step;
+  }
 }
 
 void RateFilter::restart(double t, double z, double R) {
@@ -22,8 +80,108 @@ void RateFilter::restart(double t, double z, double R) {
   state_ = 1;
   updates_ = 1;
   t_ = t;
-  x_ = {z, 0};
-  P_ << R, 0, 0, 1e4;  // rate unknown
+  noise_density_ = 0;  // set from the first interval
+  const int n = options_.states;
+  x_ = Eigen::VectorXd::Zero(n);
+  x_[0] = z;
+  Eigen::VectorXd p0(n);
+  p0[0] = R;
+  for (int i = 1; i < n; ++i) p0[i] = kRateVariance0 * std::pow(kDerivativeGrowth, i - 1);
+  P_ = p0.asDiagonal();
+  for (Model& m : bank_) {
+    m.x = x_;
+    m.P = P_;
+    m.mu = 1.0 / static_cast<double>(bank_.size());
+  }
+}
+
+// IMM interaction: each model starts from a blend of all, weighted by how
+// likely the motion switched into it over dt.
+void RateFilter::mix(double dt) {
+  const size_t n = bank_.size();
+  if (n == 1) return;
+  const double stay = std::exp(-options_.switch_rate_hz * dt);
+  const double move = (1 - stay) / static_cast<double>(n - 1);
+  std::vector<Eigen::VectorXd> xs(n);
+  std::vector<Eigen::MatrixXd> Ps(n);
+  std::vector<double> c(n, 0);
+  for (size_t j = 0; j < n; ++j) {
+    for (size_t i = 0; i < n; ++i) c[j] += (i == j ? stay : move) * bank_[i].mu;
+    xs[j] = bank_[j].x;
+    Eigen::VectorXd dx = Eigen::VectorXd::Zero(options_.states);
+    for (size_t i = 0; i < n; ++i) {
+      dx += (i == j ? stay : move) * bank_[i].mu / c[j] * difference(bank_[i].x, xs[j]);
+    }
+    xs[j] += dx;
+    Ps[j] = Eigen::MatrixXd::Zero(options_.states, options_.states);
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::VectorXd d = difference(bank_[i].x, xs[j]);
+      Ps[j] += (i == j ? stay : move) * bank_[i].mu / c[j] * (bank_[i].P + d * d.transpose());
+    }
+  }
+  for (size_t j = 0; j < n; ++j) {
+    bank_[j].x = xs[j];
+    bank_[j].P = Ps[j];
+    bank_[j].mu = c[j];
+  }
+}
+
+// A jump the bank cannot explain (checked against its combined prediction):
+// the rate across it would be nonsense, so the filter starts again.
+bool RateFilter::isJump(double dt, double z, double R) const {
+  if (state_ != 2) return false;
+  const int n = options_.states;
+  const Eigen::MatrixXd F = transition(n, dt);
+  const double q = noise_density_ * std::pow(bank_.front().omega, 2 * n);
+  const Eigen::VectorXd xp = F * x_;
+  const double S = (F * P_ * F.transpose() + processNoise(n, q, dt))(0, 0) + R;
+  const double y = wrapAngle(z - xp[0]);
+  return y * y > options_.gate_sigmas * options_.gate_sigmas * S && std::abs(y) > options_.jump_rad;
+}
+
+void RateFilter::updateModel(Model* m, double dt, double z, double R) const {
+  const int n = options_.states, k = m->order;
+  // A model of fewer states keeps the higher derivatives at 0.
+  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(n, n), Q = Eigen::MatrixXd::Zero(n, n);
+  F.topLeftCorner(k, k) = transition(k, dt);
+  Q.topLeftCorner(k, k) = processNoise(k, noise_density_ * std::pow(m->omega, 2 * k), dt);
+  const Eigen::VectorXd xp = F * m->x;
+  const Eigen::MatrixXd Pp = F * m->P * F.transpose() + Q;
+  // Innovation on the circle: the measurement's branch nearest the prediction.
+  const double y = wrapAngle(z - xp[0]);
+  const double S = Pp(0, 0) + R;
+  const Eigen::VectorXd K = Pp.col(0) / S;
+  m->x = xp + K * y;
+  m->x[0] = wrapAngle(m->x[0]);
+  // Joseph form: the variances span many decades after a (re)start.
+  Eigen::MatrixXd IKH = -K * Eigen::RowVectorXd::Unit(n, 0);
+  IKH.diagonal().array() += 1;
+  m->P = IKH * Pp * IKH.transpose() + R * K * K.transpose();
+  m->log_likelihood = -0.5 * (y * y / S + std::log(2 * M_PI * S));
+}
+
+void RateFilter::updateProbabilities() {
+  double best = -std::numeric_limits<double>::infinity();
+  for (const Model& m : bank_) best = std::max(best, m.log_likelihood);
+  double sum = 0;
+  for (Model& m : bank_) {
+    m.mu *= std::exp(m.log_likelihood - best);
+    sum += m.mu;
+  }
+  for (Model& m : bank_) m.mu = std::max(m.mu / sum, 1e-12);  // no model is ever ruled out
+}
+
+void RateFilter::combine() {
+  const Eigen::VectorXd ref = bank_.front().x;
+  Eigen::VectorXd dx = Eigen::VectorXd::Zero(options_.states);
+  for (const Model& m : bank_) dx += m.mu * difference(m.x, ref);
+  x_ = ref + dx;
+  x_[0] = wrapAngle(x_[0]);
+  P_ = Eigen::MatrixXd::Zero(options_.states, options_.states);
+  for (const Model& m : bank_) {
+    const Eigen::VectorXd d = difference(m.x, x_);
+    P_ += m.mu * (m.P + d * d.transpose());
+  }
 }
 
 void RateFilter::update(double t, double z, double sigma) {
@@ -33,33 +191,27 @@ void RateFilter::update(double t, double z, double sigma) {
     return;
   }
   const double dt = std::max(t - t_, 1e-6);
-  const double q = options_.accel_noise_rad_s2 * options_.accel_noise_rad_s2;
-  Eigen::Matrix2d F;
-  F << 1, dt, 0, 1;
-  Eigen::Matrix2d Q;
-  Q << q * dt * dt * dt / 3, q * dt * dt / 2, q * dt * dt / 2, q * dt;
-  const Eigen::Vector2d xp = F * x_;
-  const Eigen::Matrix2d Pp = F * P_ * F.transpose() + Q;
-  // Innovation on the circle: the measurement's branch nearest the prediction.
-  const double y = wrapAngle(z - xp[0]);
-  const double S = Pp(0, 0) + R;
-  // A jump the constant-velocity model cannot explain: the rate across it
-  // would be nonsense, so the filter starts again (and the rate is unknown).
-  if (state_ == 2 && y * y > options_.gate_sigmas * options_.gate_sigmas * S &&
-      std::abs(y) > options_.jump_rad) {
+  noise_density_ =
+      noise_density_ == 0 ? R * dt : noise_density_ + kNoiseSmoothing * (R * dt - noise_density_);
+  if (isJump(dt, z, R)) {
     restart(t, z, R);
     return;
   }
-  const Eigen::Vector2d K = Pp.col(0) / S;
-  x_ = xp + K * y;
-  x_[0] = wrapAngle(x_[0]);
-  P_ = Pp - K * Pp.row(0);
+  mix(dt);
+  for (Model& m : bank_) updateModel(&m, dt, z, R);
+  updateProbabilities();
+  combine();
   t_ = t;
   state_ = 2;
   if (updates_ < std::numeric_limits<int>::max()) ++updates_;
 }
 
-double RateFilter::angle(double t) const { return wrapAngle(x_[0] + x_[1] * (t - t_)); }
+double RateFilter::angle(double t) const {
+  const double dt = t - t_;
+  double theta = 0;  // the polynomial of the state, Horner's way
+  for (int i = static_cast<int>(x_.size()) - 1; i >= 0; --i) theta = x_[i] + theta * dt / (i + 1);
+  return wrapAngle(theta);
+}
 
 double RateFilter::rateSigma() const {
   if (state_ < 2) return std::numeric_limits<double>::infinity();
@@ -69,6 +221,12 @@ double RateFilter::rateSigma() const {
 bool RateFilter::converged() const {
   return state_ == 2 && updates_ >= options_.min_updates &&
          rateSigma() <= options_.max_rate_sigma_rad_s;
+}
+
+std::vector<double> RateFilter::modelProbabilities() const {
+  std::vector<double> p;
+  for (const Model& m : bank_) p.push_back(m.mu);
+  return p;
 }
 
 }  // namespace gonio::vision

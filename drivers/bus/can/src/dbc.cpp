@@ -59,6 +59,13 @@ constexpr Signal kRateSignals[] = {
      "Frame capture to result ready, saturates at 655.35."},
     {"Counter", 56, 8, false, "1", "0", "255", "", "Same as Counter of the ANGLE frame."},
 };
+constexpr Signal kRateSigmaSignals[] = {
+    {"RateSigma", 0, 16, false, "0.001", "0", "65.535", "deg/s",
+     "1-sigma of Rate (the rate filter's covariance, checked against the true rate in "
+     "bench/README.md). 65535 = 65.535 deg/s or more, or unknown (whenever Rate is Invalid)."},
+    {"Reserved", 16, 40, false, "1", "0", "1099511627775", "", "Reserved (0)."},
+    {"Counter", 56, 8, false, "1", "0", "255", "", "Same as Counter of the ANGLE frame."},
+};
 constexpr Signal kTimeSignals[] = {
     {"CaptureTime", 0, 56, false, "1", "0", "72057594037927935", "us",
      "Frame capture time, microseconds since the Unix epoch (CLOCK_REALTIME). 0 = unknown."},
@@ -119,6 +126,12 @@ std::string makeDbc(const CanEncoderConfig& config) {
       message(bo, cm, dbcId(a, kTimeOffset), p + "TIME", "GONIO", "BENCH",
               ("Capture time of " + axis + ", sent with each ANGLE frame.").c_str(), kTimeSignals);
     }
+    if (config.send_rate_frame) {
+      message(bo, cm, dbcId(a, kRateSigmaOffset), p + "RATESIGMA", "GONIO", "BENCH",
+              ("Uncertainty of the rate of " + axis + ", sent with each RATE frame.").c_str(),
+              kRateSigmaSignals);
+      val << "VAL_ " << dbcId(a, kRateSigmaOffset) << " RateSigma 65535 \"Unknown\" ;\n";
+    }
     if (config.commands_enabled) {
       message(bo, cm, dbcId(a, kCommandOffset), p + "CMD", "BENCH", "GONIO",
               ("Command to " + axis + " (DLC 2 or 8), e.g. tare: cansend can0 " +
@@ -129,8 +142,8 @@ std::string makeDbc(const CanEncoderConfig& config) {
           << " Code 1 \"Tare\" 2 \"ClearTare\" 3 \"Enable\" 4 \"Disable\" ;\n";
     }
     if (config.publish_period_ms > 0) {
-      for (std::uint32_t off : {kAngleOffset, kRateOffset, kTimeOffset}) {
-        if ((off == kRateOffset && !config.send_rate_frame) ||
+      for (std::uint32_t off : {kAngleOffset, kRateOffset, kTimeOffset, kRateSigmaOffset}) {
+        if (((off == kRateOffset || off == kRateSigmaOffset) && !config.send_rate_frame) ||
             (off == kTimeOffset && !config.send_time_frame))
           continue;
         ba << "BA_ \"GenMsgCycleTime\" BO_ " << dbcId(a, off) << " " << config.publish_period_ms
@@ -146,7 +159,7 @@ std::string makeDbc(const CanEncoderConfig& config) {
       << hex(config.base_id) << ", axis stride 0x" << hex(config.axis_stride)
       << (config.extended_ids ? ", 29-bit ids" : ", 11-bit ids")
       << "). Little-endian signals; ids per axis a: base + a * stride + offset (ANGLE 0, RATE 1, "
-         "TIME 2, CMD 8).\";\n"
+         "TIME 2, RATESIGMA 3, CMD 8).\";\n"
       << cm.str();
   if (config.publish_period_ms > 0) {
     out << "BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;\nBA_DEF_DEF_ \"GenMsgCycleTime\" 0;\n"

@@ -50,6 +50,12 @@ std::uint16_t sigmaToRaw(double sigma_deg) {
   return raw >= kSigmaUnknownRaw ? kSigmaUnknownRaw : static_cast<std::uint16_t>(raw);
 }
 
+std::uint16_t rateSigmaToRaw(double sigma_deg_s) {
+  if (!std::isfinite(sigma_deg_s) || sigma_deg_s < 0) return kSigmaUnknownRaw;
+  double raw = std::round(sigma_deg_s / kRateSigmaLsbDegS);
+  return raw >= kSigmaUnknownRaw ? kSigmaUnknownRaw : static_cast<std::uint16_t>(raw);
+}
+
 std::string CanEncoderConfig::validate() const {
   std::ostringstream err;
   const std::uint32_t max_id = extended_ids ? kMaxExtendedId : kMaxStandardId;
@@ -59,7 +65,7 @@ std::string CanEncoderConfig::validate() const {
   }
   if (axis_stride < kMinAxisStride) {
     err << "axis_stride is " << axis_stride << ", must be at least " << kMinAxisStride
-        << " (each axis uses ids base+0..2 for data and base+8 for commands); ";
+        << " (each axis uses ids base+0..3 for data and base+8 for commands); ";
   }
   if (base_id > max_id) {
     err << "base_id 0x" << std::hex << std::uppercase << base_id << " does not fit an " << width
@@ -120,6 +126,13 @@ CanFrames CanEncoder::encode(const Measurement& m) const {
     putLe(time, 0, 7, us & ((std::uint64_t{1} << 56) - 1));
     time.data[7] = counter;
     out.frame[out.count++] = time;
+  }
+  if (config_.send_rate_frame) {  // after TIME: the first three frames keep their order
+    CanFrame sig = makeFrame(frameId(m.axis, kRateSigmaOffset), ext);
+    const bool known = rate_ok && std::isfinite(m.rate_deg_s);  // exactly when Rate is valid
+    putLe(sig, 0, 2, known ? rateSigmaToRaw(m.rate_sigma_deg_s) : kSigmaUnknownRaw);
+    sig.data[7] = counter;
+    out.frame[out.count++] = sig;
   }
   return out;
 }

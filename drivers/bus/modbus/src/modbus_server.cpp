@@ -55,6 +55,7 @@ class AxisSlot {
     w_[7].store(std::bit_cast<std::uint64_t>(m.sigma_deg), std::memory_order_relaxed);
     w_[8].store((m.valid ? 1u : 0u) | 2u | (m.rate_valid ? 4u : 0u), std::memory_order_relaxed);
     w_[9].store(u(t_update), std::memory_order_relaxed);
+    w_[10].store(std::bit_cast<std::uint64_t>(m.rate_sigma_deg_s), std::memory_order_relaxed);
     seq_.store(s + 2, std::memory_order_release);
   }
 
@@ -87,10 +88,11 @@ class AxisSlot {
     a->has_measurement = (w[8] & 2u) != 0;
     m.rate_valid = (w[8] & 4u) != 0;
     a->t_update_mono_ns = static_cast<std::int64_t>(w[9]);
+    m.rate_sigma_deg_s = std::bit_cast<double>(w[10]);
   }
 
  private:
-  static constexpr int kWords = 10;
+  static constexpr int kWords = 11;
   std::atomic<std::uint32_t> seq_{0};
   std::array<std::atomic<std::uint64_t>, kWords> w_{};
 };

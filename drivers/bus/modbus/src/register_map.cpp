@@ -112,6 +112,9 @@ void encodeAxisBlock(const AxisSnapshot& a, int axis, std::int64_t now_mono_ns,
   block[reg::kStaleTimeoutMs] = static_cast<std::uint16_t>(std::clamp(stale_timeout_ms, 0, 65535));
   block[reg::kCommandsAccepted] = a.commands_accepted;
   block[reg::kRateValid] = rate_ok ? 1 : 0;
+  putF32(block + reg::kRateSigmaF32,
+         rate_ok ? static_cast<float>(m.rate_sigma_deg_s) : std::numeric_limits<float>::quiet_NaN(),
+         order);
   block[reg::kTareCommand] = 0;
   block[reg::kDirection] =
       static_cast<std::uint16_t>(static_cast<std::int16_t>(a.settings.direction));

@@ -1,8 +1,17 @@
-// Angle and angular rate from a stream of angle measurements: a constant-
-// velocity Kalman filter (state [theta, omega]) driven by white angular
-// acceleration of spectral density q, measurement variance sigma^2 per
-// answer. Frame differencing (Molina Saqui 2020, eq. 4.11) has rate noise
-// sqrt(2) sigma fps; this filter trades a little lag for far less noise.
+// Angle and angular rate from a stream of angle measurements, judged by the
+// rate's total error against the true rate (noise and lag together, issue 12).
+// An interacting-multiple-model (IMM) bank of constant-acceleration Kalman
+// filters (state [theta, omega, alpha], white jerk): one model per
+// bandwidth, from bandwidth_hz down in steps of model_step (16, 8, 4, 2, 1,
+// 0.5 Hz by default). On a hold the slow models win (little noise); on a
+// fast sine or a reversal the fast ones (little lag). A constant-acceleration model has no lag on a
+// constant acceleration, so the rate is not delayed the way a constant-velocity filter's or frame
+// differencing's is (bench/README.md, "Issue 12").
+//
+// Each model's process noise is set from its bandwidth and the measurement
+// noise (q = sigma^2 dt (2 pi f)^6: the steady-state filter's poles lie on a
+// circle of radius 2 pi f), so the bandwidths mean the same at any frame rate
+// and answer sigma. The rate's 1-sigma is the bank's combined covariance.
 // Pure: the caller passes the times. Radians and seconds inside.
 //
 // The filter says when its rate is known (converged()): a (re)start puts the
@@ -13,40 +22,54 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 namespace gonio::vision {
 
 struct RateFilterOptions {
-  // sqrt(q), rad/s^2/sqrt(Hz): lower = less rate noise, more lag on accelerations.
-  double accel_noise_rad_s2 = 0.0175;  // 1 deg/s^2/sqrt(Hz) (bench/README.md: goniod)
-  double reset_gap_s = 1.0;  // no measurement for longer than this: restart from the next one
+  // The fastest model's bandwidth: the rate follows motion up to about this
+  // frequency without lag. Higher = less lag on fast motion (sines of a few
+  // Hz, reversals), more rate noise; the bank's slower models keep holds and
+  // slow motion quiet whatever this is (bench/README.md, "Issue 12").
+  double bandwidth_hz = 16.0;
+  // States per model: 3 = constant acceleration (white jerk), 4 = constant
+  // jerk (white snap): less lag on smooth motion, more noise on holds.
+  int states = 3;
+  int slow_states = 0;          // states of all models but the fastest; 0 = states
+  int models = 6;               // bank size; 1 = a single Kalman filter
+  double model_step = 2.0;      // each further model's bandwidth is this factor lower
+  double switch_rate_hz = 0.3;  // how often the motion is expected to change character
+  double reset_gap_s = 1.0;     // no measurement for longer than this: restart from the next one
   // An innovation beyond both of these is a jump (tare, a bump of the
   // tripod, a re-lock), not motion: the filter restarts from it.
   double gate_sigmas = 8.0;
   double jump_rad = 0.035;  // 2 deg
   // The rate is known (converged()) once this many measurements went in
-  // since the (re)start and its 1-sigma is at most max_rate_sigma_rad_s. Two
-  // measurements give a rate; the third is the first one checked against a
-  // prediction (the jump gate), so a jump between the first two cannot make it.
-  // The settled rate sigma grows with accel_noise (about 0.1-0.4 deg/s at
-  // 1 deg/s^2, 0.2-0.8 at 2.9, 0.6-1.8 at 10, for 15-500 fps and answer
-  // sigmas of 0.002-0.05 deg): raise the threshold with accel_noise.
+  // since the (re)start and its 1-sigma is at most max_rate_sigma_rad_s.
+  // Three measurements give a rate and an acceleration and the third is the
+  // first one checked against a prediction (the jump gate), so a jump
+  // between the first two cannot make it.
   int min_updates = 3;
-  double max_rate_sigma_rad_s = 0.0175;  // 1 deg/s
+  // The fast models' rate sigma after a start or on fast motion seen at
+  // 20 fps and answer sigmas near 0.01 deg reaches 2-4 deg/s: it is
+  // published with the rate, so this only stops the first, wild estimates.
+  double max_rate_sigma_rad_s = 0.0873;  // 5 deg/s
   std::string validate() const;
 };
 
 class RateFilter {
  public:
-  explicit RateFilter(const RateFilterOptions& options = {}) : options_(options) {}
+  explicit RateFilter(const RateFilterOptions& options = {});
 
   // A measurement of theta (radians, any branch: unwrapped against the
   // prediction) with 1-sigma `sigma_rad` at time t_s (monotonic seconds).
   void update(double t_s, double theta_rad, double sigma_rad);
   // Estimates at time t_s (predicted forward from the last update).
-  double angle(double t_s) const;        // wrapped to (-pi, pi]
-  double rate() const { return x_[1]; }  // rad/s; meaningful only when converged()
-  double rateSigma() const;              // rad/s, 1-sigma; infinite before the filter has a rate
+  double angle(double t_s) const;  // wrapped to (-pi, pi]
+  double rate() const {
+    return x_[1];
+  }                          // rad/s at the last update; meaningful only when converged()
+  double rateSigma() const;  // rad/s, 1-sigma; infinite before the filter has a rate
   // The filter predicts (angle(t) is more than the last measurement): two
   // measurements since the (re)start.
   bool initialised() const { return state_ >= 2; }
@@ -54,21 +77,38 @@ class RateFilter {
   bool converged() const;
   int updates() const { return updates_; }    // measurements since the (re)start
   int restarts() const { return restarts_; }  // jumps and gaps that restarted a running filter
+  // The probability of each model (fastest first): which motion the bank sees.
+  std::vector<double> modelProbabilities() const;
   void reset() {
     state_ = 0;
     updates_ = 0;
   }
 
  private:
+  struct Model {
+    double omega = 0;  // bandwidth, rad/s
+    int order = 3;     // states this model moves (the others stay 0)
+    double mu = 0;     // model probability
+    Eigen::VectorXd x;
+    Eigen::MatrixXd P;
+    double log_likelihood = 0;
+  };
   void restart(double t_s, double theta_rad, double variance);
+  void mix(double dt);
+  bool isJump(double dt, double z, double R) const;
+  void updateModel(Model* m, double dt, double z, double R) const;
+  void updateProbabilities();
+  void combine();
 
   RateFilterOptions options_;
+  std::vector<Model> bank_;
   int state_ = 0;  // 0: empty, 1: one measurement, 2: running
   int updates_ = 0;
   int restarts_ = 0;
   double t_ = 0;
-  Eigen::Vector2d x_ = Eigen::Vector2d::Zero();
-  Eigen::Matrix2d P_ = Eigen::Matrix2d::Zero();
+  double noise_density_ = 0;  // sigma^2 dt (rad^2 s), smoothed: sets each model's jerk noise
+  Eigen::VectorXd x_;         // the bank's combined estimate
+  Eigen::MatrixXd P_;
 };
 
 }  // namespace gonio::vision

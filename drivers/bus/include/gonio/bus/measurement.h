@@ -51,8 +51,12 @@ struct Measurement {
   // after a reload or after a jump). Published only together with valid;
   // otherwise the buses send their "rate invalid" value.
   bool rate_valid = false;
-  double angle_deg = 0;      // tare and direction applied, (-180, 180]
-  double rate_deg_s = 0;     // filtered angular rate (see rate_valid)
+  double angle_deg = 0;   // tare and direction applied, (-180, 180]
+  double rate_deg_s = 0;  // filtered angular rate (see rate_valid)
+  // 1-sigma of rate_deg_s from the rate filter's covariance (noise and the
+  // filter's own uncertainty about lag; bench/README.md "Issue 12"); NaN
+  // when the rate is not valid.
+  double rate_sigma_deg_s = std::numeric_limits<double>::quiet_NaN();
   double sigma_deg = 0;      // 1-sigma of angle_deg
   std::uint16_t points = 0;  // corners used
   std::uint16_t status = 0;  // StatusBit mask

@@ -26,6 +26,12 @@
 //    bits 24..39  Sigma       uint16  0.0001 deg, 65535 = >= 6.5535 deg or unknown
 //    bits 40..55  Latency     uint16  0.01 ms, capture -> result ready, saturates at 655.35 ms
 //    bits 56..63  Counter     uint8
+//  offset 3  RATESIGMA (DLC 8, sent with RATE: send_rate_frame; issue 12)
+//    bits  0..15  RateSigma   uint16  0.001 deg/s, 1-sigma of Rate (the rate filter's
+//                                     covariance); 65535 = >= 65.535 deg/s or unknown
+//                                     (whenever Rate is invalid)
+//    bits 16..55  Reserved    0
+//    bits 56..63  Counter     uint8
 //  offset 2  TIME   (DLC 8, optional: send_time_frame)
 //    bits  0..55  CaptureTime uint56  us since the Unix epoch (CLOCK_REALTIME at capture),
 //                                     0 = unknown
@@ -54,6 +60,7 @@ namespace gonio::bus::can {
 inline constexpr std::uint32_t kAngleOffset = 0;
 inline constexpr std::uint32_t kRateOffset = 1;
 inline constexpr std::uint32_t kTimeOffset = 2;
+inline constexpr std::uint32_t kRateSigmaOffset = 3;
 inline constexpr std::uint32_t kCommandOffset = 8;
 inline constexpr std::uint32_t kMinAxisStride = kCommandOffset + 1;
 inline constexpr int kMaxAxes = 16;
@@ -66,16 +73,17 @@ inline constexpr std::int32_t kAngleInvalidRaw = INT32_MIN;
 inline constexpr std::int32_t kRateInvalidRaw = -(1 << 23);
 inline constexpr std::int32_t kRateMaxRaw = (1 << 23) - 1;
 inline constexpr std::uint16_t kSigmaUnknownRaw = 0xFFFF;
+inline constexpr double kRateSigmaLsbDegS = 1e-3;
 
 struct CanEncoderConfig {
   std::uint32_t base_id = 0x120;     // id of axis 0's ANGLE frame
   bool extended_ids = false;         // 29-bit ids instead of 11-bit
-  std::uint32_t axis_stride = 0x10;  // id distance between axes (>= 9: ids +0..2 and +8 per axis)
+  std::uint32_t axis_stride = 0x10;  // id distance between axes (>= 9: ids +0..3 and +8 per axis)
   int axis_count = 1;                // axes published (1..kMaxAxes); ids of all must fit
   // 0: publish on every measurement; else the daemon publishes each axis'
   // latest measurement (stale-flagged when old) on a timer of this period.
   int publish_period_ms = 0;
-  bool send_rate_frame = true;   // offset 1
+  bool send_rate_frame = true;   // offsets 1 and 3 (the rate and its sigma)
   bool send_time_frame = true;   // offset 2
   bool commands_enabled = true;  // accept CMD frames (tare, enable/disable)
 
@@ -96,7 +104,8 @@ class CanEncoder {
   explicit CanEncoder(const CanEncoderConfig& config) : config_(config) {}
   const CanEncoderConfig& config() const { return config_; }
 
-  // The frames for one measurement (ANGLE, then RATE and TIME if enabled).
+  // The frames for one measurement (ANGLE, then RATE, TIME and RATESIGMA if
+  // enabled).
   // Empty if m.axis is outside [0, axis_count).
   CanFrames encode(const Measurement& m) const;
 
@@ -119,9 +128,10 @@ class CanEncoder {
 };
 
 // Signal-level helpers, exposed for tests and the DBC generator.
-std::int32_t angleToRaw(double angle_deg);   // wraps into (-180, 180]; non-finite -> invalid
-std::int32_t rateToRaw(double rate_deg_s);   // saturates; non-finite -> invalid
-std::uint16_t sigmaToRaw(double sigma_deg);  // saturates; negative or non-finite -> unknown
+std::int32_t angleToRaw(double angle_deg);         // wraps into (-180, 180]; non-finite -> invalid
+std::int32_t rateToRaw(double rate_deg_s);         // saturates; non-finite -> invalid
+std::uint16_t sigmaToRaw(double sigma_deg);        // saturates; negative or non-finite -> unknown
+std::uint16_t rateSigmaToRaw(double sigma_deg_s);  // the same at kRateSigmaLsbDegS
 
 // The DBC text describing every frame of `config` (all axes). config/gonio.dbc
 // is makeDbc() of the default config with axis_count = 4.

@@ -22,7 +22,7 @@ struct CanFrame {
 
 // The frames one measurement becomes: a bounded, allocation-free list
 // (the encoder runs on the event loop for every measurement).
-inline constexpr std::size_t kMaxFramesPerMeasurement = 3;
+inline constexpr std::size_t kMaxFramesPerMeasurement = 4;
 struct CanFrames {
   std::array<CanFrame, kMaxFramesPerMeasurement> frame{};
   std::size_t count = 0;

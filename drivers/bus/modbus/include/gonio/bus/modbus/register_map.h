@@ -43,6 +43,8 @@ inline constexpr int kAxis = 24;              // 1, u16, axis index (= block num
 inline constexpr int kStaleTimeoutMs = 25;    // 1, u16, the server's stale timeout
 inline constexpr int kCommandsAccepted = 26;  // 1, u16, accepted writes to this block (wraps)
 inline constexpr int kRateValid = 27;         // 1, u16, 1 = rate known and the angle ok
+inline constexpr int kRateSigmaF32 = 28;      // 2, float32, deg/s, 1-sigma of the rate (NaN
+                                              // unless kRateValid)
 // 28..31 reserved (read 0)
 inline constexpr int kTareCommand = 32;    // 1, u16, write 1 = zero here (reads 0)
 inline constexpr int kDirection = 33;      // 1, int16, +1 / -1
