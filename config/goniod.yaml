@@ -71,14 +71,16 @@ axes:
       mismatch_p: 1.0e-6                          # its false-alarm probability per frame
     rate:                                         # a bank of Kalman filters, 16 down to 0.5 Hz (issue 12)
       rate_bandwidth_hz: 16                       # the rate follows motion up to about this frequency
-                                                  # without lag; lower = less rate noise, more lag on
-                                                  # fast motion. No setting delays a steady
-                                                  # acceleration (delay 0); the lag on a 1 Hz sine
-                                                  # and the noise on a hold, 60 fps, 0.003 deg answers
-                                                  # (bench/README.md, "Issue 12"):
-                                                  #   32: 0.2 ms, 0.03 deg/s   16: 0.5 ms, 0.02 deg/s
-                                                  #    8: 1.5 ms, 0.02 deg/s    4: 4 ms, 0.02 deg/s
-                                                  # (accel_noise_deg_s2 of the old filter is refused)
+                                                  # without lag; lower = less noise on holds, more lag
+                                                  # on fast motion. No setting delays a steady
+                                                  # acceleration. At 60 fps and 0.003 deg answers
+                                                  # (bench/README.md, "Issue 12"): RMS rate error on
+                                                  # a hold / on a 2 Hz, 1 deg sine; delay on a 1 Hz sine
+                                                  #    4: 0.008 / 3.9 deg/s; 5 ms
+                                                  #    8: 0.012 / 0.81 deg/s; 0.6 ms
+                                                  #   16: 0.019 / 0.39 deg/s; 0.5 ms (the default)
+                                                  #   32: 0.030 / 0.39 deg/s; 0.5 ms
+                                                  # (the old accel_noise_deg_s2 is refused: use this)
       min_updates: 3                              # the rate is invalid until this many answers since a
       max_rate_sigma_deg_s: 5.0                   # (re)start and its 1-sigma is at most this
     detector:
