@@ -12,12 +12,14 @@
    the Modbus update, from the session log's CLOCK_MONOTONIC stamps; beside
    it, from the camera's own capture stamp (for the synthetic camera the
    frame's due time, so it includes the camera thread's wake-up delay).
-2. Rate noise: a paced 200 fps camera on a 1 Hz, 2 deg sine (pre-rendered,
-   one frame per 5 ms of trajectory time), the Kalman rate against frame
-   differencing of the same angles. Noise = the part caused by the angle
-   noise: frame differencing minus differencing of the true angles; the
-   Kalman rate minus the same filter run on the true angles (its lag on the
-   sine is not noise and is reported separately).
+2. Rate error (issue 12): a paced 20 fps camera on a 0.15 Hz, 30 deg sine
+   (28 deg/s peak; mode exact: each frame rendered at the angle of its
+   capture stamp, so the truth holds even when frames are missed under
+   load; not pinned, the camera thread renders); goniod's published
+   rate and causal frame differencing of the published angles, both against
+   the true rate at each frame's capture time (from the true angles of it
+   and its neighbours over the capture stamps): total error, noise and lag
+   together. And the published rate sigma's honesty, RMS(error / sigma).
 Prints markdown tables."""
 import math
 import os
@@ -38,7 +40,7 @@ GONIOD = os.path.join(BUILD, "bin", "goniod")
 GONIO = os.path.join(BUILD, "bin", "gonio")
 
 
-def config(tmp, scene, camera_block, accel=1.0):
+def config(tmp, scene, camera_block, bandwidth=16):
     return f"""
 state_dir: {tmp}/state
 stale_timeout_ms: 500
@@ -48,7 +50,7 @@ axes:
     calibration: {scene}
     camera:
 {camera_block}
-    rate: {{accel_noise_deg_s2: {accel}}}
+    rate: {{rate_bandwidth_hz: {bandwidth}}}
 outputs:
   can: {{transport: log, log_path: {tmp}/can.log}}
   modbus: {{transport: tcp, address: 127.0.0.1, port: {free_port()}}}
@@ -107,64 +109,47 @@ def throughput(scene, size, seconds, paced_fps=None):
             "lat50": pct(lat, 0.5), "lat99": pct(lat, 0.99), "cap50": pct(lat_cap, 0.5), "cap99": pct(lat_cap, 0.99), "max_err": max(err) if err else float("nan")}
 
 
-def kalman_on(times, zs, sigmas, accel):
-    """The same constant-velocity filter as vision::RateFilter (no jump logic)."""
-    q = accel * accel
-    x = [zs[0], 0.0]
-    P = [[sigmas[0] ** 2, 0.0], [0.0, 1e4]]
-    out = [0.0]
-    for i in range(1, len(times)):
-        dt = times[i] - times[i - 1]
-        xp = [x[0] + dt * x[1], x[1]]
-        P00 = P[0][0] + dt * (P[1][0] + P[0][1]) + dt * dt * P[1][1] + q * dt ** 3 / 3
-        P01 = P[0][1] + dt * P[1][1] + q * dt * dt / 2
-        P11 = P[1][1] + q * dt
-        S = P00 + max(sigmas[i] ** 2, 1e-14)
-        K0, K1 = P00 / S, P01 / S
-        y = zs[i] - xp[0]
-        x = [xp[0] + K0 * y, xp[1] + K1 * y]
-        P = [[P00 - K0 * P00, P01 - K0 * P01], [P01 - K1 * P00, P11 - K1 * P01]]
-        out.append(x[1])
-    return out
+def rms(v):
+    return math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")
 
 
-def rate_noise(scene, seconds):
+def true_rate(t, a):
+    """The derivative at t[1] of the parabola through three truth samples: exact to the
+    third derivative also where a missed frame makes the spacing uneven (a plain central
+    difference is the rate half a gap away)."""
+    h1, h2 = t[1] - t[0], t[2] - t[1]
+    return (-a[0] * h2 / (h1 * (h1 + h2)) + a[1] * (h2 - h1) / (h1 * h2)
+            + a[2] * h1 / (h2 * (h1 + h2)))
+
+
+def rate_error(scene, seconds):
     tmp = tempfile.mkdtemp(prefix="goniod-rate-")
-    fps, freq, ampl = 200, 1.0, 2.0
-    accel_deg = 1.0  # the shipped config's rate.accel_noise_deg_s2
+    fps, freq, ampl = 20, 0.15, 30.0  # the issue's rendered sweep: 28 deg/s peak
+    bandwidth = 16  # the shipped config's rate.rate_bandwidth_hz
     cam = f"""      backend: synthetic
       fps: {fps}
       synthetic:
         scene: {scene}
-        mode: ring
-        ring_frames: {int(fps / freq)}
+        mode: exact
         render: {{blur_px: 0.8, noise_grey: 1.5}}
         trajectory: {{kind: sine, amplitude_deg: {ampl}, frequency_hz: {freq}}}"""
-    rows = [r for r in run(tmp, config(tmp, scene, cam, accel=accel_deg), seconds) if r["valid"]]
+    # Not pinned: the camera renders every frame.
+    rows = [r for r in run(tmp, config(tmp, scene, cam, bandwidth), seconds, pin=False) if r["valid"]]
     rows = rows[len(rows) // 5:]
     shutil.rmtree(tmp, ignore_errors=True)
-    d = math.radians
     t = [r["t_mono"] for r in rows]
-    z = [d(r["angle"]) for r in rows]
-    zt = [d(r["truth"]) for r in rows]
-    sg = [d(r["sigma"]) for r in rows]
-    fd = [(z[i] - z[i - 1]) / (t[i] - t[i - 1]) for i in range(1, len(t))]
-    fdt = [(zt[i] - zt[i - 1]) / (t[i] - t[i - 1]) for i in range(1, len(t))]
-    fd_noise = math.sqrt(sum((a - b) ** 2 for a, b in zip(fd, fdt)) / len(fd))
-    kf_truth = kalman_on(t, zt, sg, d(accel_deg))
-    warm = 50
-    kf = [d(r["rate"]) for r in rows]
-    kf_noise = math.sqrt(sum((a - b) ** 2 for a, b in zip(kf[warm:], kf_truth[warm:])) / (len(kf) - warm))
-    # lag of the filter itself on the sine: its rate on the true angles vs the true rate
-    w = 2 * math.pi * freq
-    # the true rate at each frame from the trajectory phase of its truth angle is ambiguous;
-    # use central differences of the true angles instead
-    tr = [(zt[i + 1] - zt[i - 1]) / (t[i + 1] - t[i - 1]) for i in range(1, len(t) - 1)]
-    lag = math.sqrt(sum((kf_truth[i] - tr[i - 1]) ** 2 for i in range(warm, len(t) - 1)) / (len(t) - 1 - warm))
-    ang_err = math.sqrt(sum((a - b) ** 2 for a, b in zip(z, zt)) / len(z))
-    return {"fps_seen": (len(t) - 1) / (t[-1] - t[0]), "n": len(t), "fd": math.degrees(fd_noise),
-            "kf": math.degrees(kf_noise), "lag": math.degrees(lag), "ang_rms": math.degrees(ang_err),
-            "peak_rate": ampl * w, "accel": accel_deg}
+    e_kf, e_fd, z = [], [], []
+    for i in range(1, len(rows) - 1):
+        truth = true_rate(t[i - 1:i + 2], [r["truth"] for r in rows[i - 1:i + 2]])
+        e_fd.append((rows[i]["angle"] - rows[i - 1]["angle"]) / (t[i] - t[i - 1]) - truth)
+        if rows[i]["rate_valid"]:
+            e_kf.append(rows[i]["rate"] - truth)
+            z.append(e_kf[-1] / rows[i]["rate_sigma"])
+    ang_err = rms([r["angle"] - r["truth"] for r in rows])
+    return {"fps_seen": (len(t) - 1) / (t[-1] - t[0]), "n": len(t), "fd": rms(e_fd),
+            "fd_max": max(map(abs, e_fd)), "kf": rms(e_kf), "kf_max": max(map(abs, e_kf)),
+            "honesty": rms(z), "known": len(e_kf), "ang_rms": ang_err,
+            "peak_rate": ampl * 2 * math.pi * freq, "bandwidth": bandwidth}
 
 
 def main():
@@ -182,15 +167,16 @@ def main():
         r = throughput(scene, size, SECONDS, paced)
         cam = f"paced {paced} fps" if paced else "as fast as measured"
         print(f"| {size} | {cam} | {r['fps']:.0f} | {100 * r['ok']:.1f} % | {r['n']} | {r['lat50']:.2f} / {r['lat99']:.2f} | {r['cap50']:.2f} / {r['cap99']:.2f} | {r['max_err']:.4f} |", flush=True)
-    r = rate_noise(scene640, SECONDS)
-    print(f"\nRate noise, 640x480 paced at 200 fps ({r['fps_seen']:.0f} fps seen, {r['n']} frames), "
-          f"sine 2 deg at 1 Hz (peak rate {r['peak_rate']:.1f} deg/s), angle RMS error {r['ang_rms']:.4f} deg, "
-          f"Kalman accel noise {r['accel']} deg/s^2/sqrt(Hz):\n")
-    print("| rate estimate | noise RMS (deg/s) | vs frame differencing |")
-    print("|---|---|---|")
-    print(f"| frame differencing (Molina Saqui 2020, eq. 4.11) | {r['fd']:.4f} | 1 |")
-    print(f"| Kalman (vision::RateFilter) | {r['kf']:.4f} | {r['fd'] / r['kf']:.1f}x lower |")
-    print(f"\n(The Kalman filter's own lag on this sine, on noise-free angles: {r['lag']:.4f} deg/s RMS.)")
+    r = rate_error(scene640, SECONDS)
+    print(f"\nRate error against the true rate, 640x480 paced at 20 fps ({r['fps_seen']:.0f} fps seen, "
+          f"{r['n']} frames), sine 30 deg at 0.15 Hz (peak rate {r['peak_rate']:.1f} deg/s), angle RMS error "
+          f"{r['ang_rms']:.4f} deg, rate_bandwidth_hz {r['bandwidth']}:\n")
+    print("| rate estimate | total RMS error (deg/s) | max error (deg/s) | vs frame differencing |")
+    print("|---|---|---|---|")
+    print(f"| frame differencing of the published angles | {r['fd']:.4f} | {r['fd_max']:.3f} | 1 |")
+    print(f"| goniod (vision::RateFilter) | {r['kf']:.4f} | {r['kf_max']:.3f} | {r['kf'] / r['fd']:.2f} |")
+    print(f"\n(Rate sigma honesty, RMS(error / rate_sigma_deg_s): {r['honesty']:.2f} over {r['known']} "
+          f"answers with a known rate.)")
     shutil.rmtree(tmp, ignore_errors=True)
 
 

@@ -121,6 +121,34 @@ TEST(RateFilterConvergence, ResetAndGapsMakeTheRateUnknown) {
   EXPECT_EQ(f.restarts(), 1);
 }
 
+TEST(RateFilterConvergence, AfterALostLockTheRateIsKnownOnlyAsFarAsItsSigmaSays) {
+  // No answer for 0.2-0.8 s (the board lost, shorter than reset_gap_s) while
+  // the rate fell from 20 to 15, 10 or 0 deg/s: the first answers after it
+  // either carry no rate (the bank's sigma is above max_rate_sigma) or a
+  // rate within 3 of its sigma of the truth; never the old rate as known.
+  int unknown_first = 0;
+  for (double after : {15.0, 10.0, 0.0}) {
+    for (double gap : {0.2, 0.4, 0.8}) {
+      RateFilter f;
+      feedRamp(f, 0, 60, 0, 20 * kDeg);
+      const double t_lost = 59 / kFps, t_mid = t_lost + gap / 2;
+      auto theta = [&](double t) {
+        return t < t_mid ? 20 * kDeg * t : 20 * kDeg * t_mid + after * kDeg * (t - t_mid);
+      };
+      for (int j = 0; j < 6; ++j) {
+        const double t = t_lost + gap + j / kFps;
+        f.update(t, theta(t), kSigma);
+        if (j == 0 && !f.converged()) ++unknown_first;
+        if (f.converged()) {
+          EXPECT_LT(std::abs(f.rate() - after * kDeg), 3 * f.rateSigma())
+              << "gap " << gap << " s, rate after " << after << ", answer " << j;
+        }
+      }
+    }
+  }
+  EXPECT_GE(unknown_first, 7) << "of 9 lost locks, the first answer after most has no rate";
+}
+
 TEST(RateFilterConvergence, OrdinaryMotionNeverRestartsIt) {
   // A 20 deg, 0.5 Hz sine (63 deg/s peak, 197 deg/s^2 peak) with noise at
   // 30 fps: fast motion, yet no jump.

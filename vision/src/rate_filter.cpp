@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -17,8 +18,8 @@ constexpr double kNoiseSmoothing = 0.05;   // per measurement: sigma and dt vary
 double factorial(int k) { return k <= 1 ? 1.0 : k * factorial(k - 1); }
 
 // n states [theta, omega, alpha, ...]: a polynomial of degree n-1 over dt.
-Eigen::MatrixXd transition(int n, double dt) {
-  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(n, n);
+RateMatrix transition(int n, double dt) {
+  RateMatrix F = RateMatrix::Zero(n, n);
   for (int i = 0; i < n; ++i) {
     for (int j = i; j < n; ++j) F(i, j) = std::pow(dt, j - i) / factorial(j - i);
   }
@@ -26,8 +27,8 @@ Eigen::MatrixXd transition(int n, double dt) {
 }
 
 // White noise of density q on the n-th derivative over dt (exact discretisation).
-Eigen::MatrixXd processNoise(int n, double q, double dt) {
-  Eigen::MatrixXd Q(n, n);
+RateMatrix processNoise(int n, double q, double dt) {
+  RateMatrix Q(n, n);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       const int p = 2 * n - 1 - i - j;
@@ -38,8 +39,8 @@ Eigen::MatrixXd processNoise(int n, double q, double dt) {
 }
 
 // a - b with the angle component on the circle.
-Eigen::VectorXd difference(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-  Eigen::VectorXd d = a - b;
+RateVector difference(const RateVector& a, const RateVector& b) {
+  RateVector d = a - b;
   d[0] = wrapAngle(d[0]);
   return d;
 }
@@ -62,8 +63,8 @@ std::string RateFilterOptions::validate() const {
 
 RateFilter::RateFilter(const RateFilterOptions& options) : options_(options) {
   options_.states = std::clamp(options_.states, 2, 5);  // validate() says why
-  x_ = Eigen::VectorXd::Zero(options_.states);
-  P_ = Eigen::MatrixXd::Zero(options_.states, options_.states);
+  x_ = RateVector::Zero(options_.states);
+  P_ = RateMatrix::Zero(options_.states, options_.states);
   bank_.resize(static_cast<size_t>(std::clamp(options_.models, 1, 6)));
   double f = options_.bandwidth_hz;
   for (size_t i = 0; i < bank_.size(); ++i) {
@@ -82,9 +83,9 @@ void RateFilter::restart(double t, double z, double R) {
   t_ = t;
   noise_density_ = 0;  // set from the first interval
   const int n = options_.states;
-  x_ = Eigen::VectorXd::Zero(n);
+  x_ = RateVector::Zero(n);
   x_[0] = z;
-  Eigen::VectorXd p0(n);
+  RateVector p0(n);
   p0[0] = R;
   for (int i = 1; i < n; ++i) p0[i] = kRateVariance0 * std::pow(kDerivativeGrowth, i - 1);
   P_ = p0.asDiagonal();
@@ -102,20 +103,20 @@ void RateFilter::mix(double dt) {
   if (n == 1) return;
   const double stay = std::exp(-options_.switch_rate_hz * dt);
   const double move = (1 - stay) / static_cast<double>(n - 1);
-  std::vector<Eigen::VectorXd> xs(n);
-  std::vector<Eigen::MatrixXd> Ps(n);
-  std::vector<double> c(n, 0);
+  std::array<RateVector, 6> xs;  // at most 6 models (validate())
+  std::array<RateMatrix, 6> Ps;
+  std::array<double, 6> c{};
   for (size_t j = 0; j < n; ++j) {
     for (size_t i = 0; i < n; ++i) c[j] += (i == j ? stay : move) * bank_[i].mu;
     xs[j] = bank_[j].x;
-    Eigen::VectorXd dx = Eigen::VectorXd::Zero(options_.states);
+    RateVector dx = RateVector::Zero(options_.states);
     for (size_t i = 0; i < n; ++i) {
       dx += (i == j ? stay : move) * bank_[i].mu / c[j] * difference(bank_[i].x, xs[j]);
     }
     xs[j] += dx;
-    Ps[j] = Eigen::MatrixXd::Zero(options_.states, options_.states);
+    Ps[j] = RateMatrix::Zero(options_.states, options_.states);
     for (size_t i = 0; i < n; ++i) {
-      const Eigen::VectorXd d = difference(bank_[i].x, xs[j]);
+      const RateVector d = difference(bank_[i].x, xs[j]);
       Ps[j] += (i == j ? stay : move) * bank_[i].mu / c[j] * (bank_[i].P + d * d.transpose());
     }
   }
@@ -131,9 +132,9 @@ void RateFilter::mix(double dt) {
 bool RateFilter::isJump(double dt, double z, double R) const {
   if (state_ != 2) return false;
   const int n = options_.states;
-  const Eigen::MatrixXd F = transition(n, dt);
+  const RateMatrix F = transition(n, dt);
   const double q = noise_density_ * std::pow(bank_.front().omega, 2 * n);
-  const Eigen::VectorXd xp = F * x_;
+  const RateVector xp = F * x_;
   const double S = (F * P_ * F.transpose() + processNoise(n, q, dt))(0, 0) + R;
   const double y = wrapAngle(z - xp[0]);
   return y * y > options_.gate_sigmas * options_.gate_sigmas * S && std::abs(y) > options_.jump_rad;
@@ -142,19 +143,19 @@ bool RateFilter::isJump(double dt, double z, double R) const {
 void RateFilter::updateModel(Model* m, double dt, double z, double R) const {
   const int n = options_.states, k = m->order;
   // A model of fewer states keeps the higher derivatives at 0.
-  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(n, n), Q = Eigen::MatrixXd::Zero(n, n);
+  RateMatrix F = RateMatrix::Zero(n, n), Q = RateMatrix::Zero(n, n);
   F.topLeftCorner(k, k) = transition(k, dt);
   Q.topLeftCorner(k, k) = processNoise(k, noise_density_ * std::pow(m->omega, 2 * k), dt);
-  const Eigen::VectorXd xp = F * m->x;
-  const Eigen::MatrixXd Pp = F * m->P * F.transpose() + Q;
+  const RateVector xp = F * m->x;
+  const RateMatrix Pp = F * m->P * F.transpose() + Q;
   // Innovation on the circle: the measurement's branch nearest the prediction.
   const double y = wrapAngle(z - xp[0]);
   const double S = Pp(0, 0) + R;
-  const Eigen::VectorXd K = Pp.col(0) / S;
+  const RateVector K = Pp.col(0) / S;
   m->x = xp + K * y;
   m->x[0] = wrapAngle(m->x[0]);
   // Joseph form: the variances span many decades after a (re)start.
-  Eigen::MatrixXd IKH = -K * Eigen::RowVectorXd::Unit(n, 0);
+  RateMatrix IKH = -K * Eigen::Matrix<double, 1, Eigen::Dynamic, Eigen::RowMajor, 1, 5>::Unit(n, 0);
   IKH.diagonal().array() += 1;
   m->P = IKH * Pp * IKH.transpose() + R * K * K.transpose();
   m->log_likelihood = -0.5 * (y * y / S + std::log(2 * M_PI * S));
@@ -172,14 +173,14 @@ void RateFilter::updateProbabilities() {
 }
 
 void RateFilter::combine() {
-  const Eigen::VectorXd ref = bank_.front().x;
-  Eigen::VectorXd dx = Eigen::VectorXd::Zero(options_.states);
+  const RateVector ref = bank_.front().x;
+  RateVector dx = RateVector::Zero(options_.states);
   for (const Model& m : bank_) dx += m.mu * difference(m.x, ref);
   x_ = ref + dx;
   x_[0] = wrapAngle(x_[0]);
-  P_ = Eigen::MatrixXd::Zero(options_.states, options_.states);
+  P_ = RateMatrix::Zero(options_.states, options_.states);
   for (const Model& m : bank_) {
-    const Eigen::VectorXd d = difference(m.x, x_);
+    const RateVector d = difference(m.x, x_);
     P_ += m.mu * (m.P + d * d.transpose());
   }
 }

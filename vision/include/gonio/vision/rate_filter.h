@@ -26,6 +26,10 @@
 
 namespace gonio::vision {
 
+// At most 5 states: fixed-capacity Eigen types, no heap allocation per update.
+using RateVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 5, 1>;
+using RateMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 5, 5>;
+
 struct RateFilterOptions {
   // The fastest model's bandwidth: the rate follows motion up to about this
   // frequency without lag. Higher = less lag on fast motion (sines of a few
@@ -89,8 +93,8 @@ class RateFilter {
     double omega = 0;  // bandwidth, rad/s
     int order = 3;     // states this model moves (the others stay 0)
     double mu = 0;     // model probability
-    Eigen::VectorXd x;
-    Eigen::MatrixXd P;
+    RateVector x;
+    RateMatrix P;
     double log_likelihood = 0;
   };
   void restart(double t_s, double theta_rad, double variance);
@@ -107,8 +111,8 @@ class RateFilter {
   int restarts_ = 0;
   double t_ = 0;
   double noise_density_ = 0;  // sigma^2 dt (rad^2 s), smoothed: sets each model's jerk noise
-  Eigen::VectorXd x_;         // the bank's combined estimate
-  Eigen::MatrixXd P_;
+  RateVector x_;              // the bank's combined estimate
+  RateMatrix P_;
 };
 
 }  // namespace gonio::vision
