@@ -13,6 +13,7 @@
 // (what converges after a restart).
 #include <Eigen/Dense>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -489,6 +490,24 @@ void printFps(const std::vector<Motion>& ms, double fps, const Options& o) {
   }
 }
 
+// What the bank costs the measure thread per answer.
+void printUpdateCost(const Options& o) {
+  gonio::vision::RateFilterOptions ro;
+  ro.bandwidth_hz = o.bandwidth_hz;
+  gonio::vision::RateFilter f(ro);
+  const int n = 200000;
+  double sink = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < n; ++k) {
+    f.update(k / 200.0, 0.1 * std::sin(k / 200.0), 5e-5);
+    sink += f.rate();
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  std::printf("\nvision::RateFilter::update: %.2f us per call (%d calls%s)\n",
+              std::chrono::duration<double, std::micro>(t1 - t0).count() / n, n,
+              sink != 0 ? "" : ", no rate");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -514,5 +533,6 @@ int main(int argc, char** argv) {
       " * = some samples invalid outside the left-out windows\n");
   const std::vector<Motion> ms = motions();
   for (double fps : {20.0, 60.0, 200.0}) printFps(ms, fps, o);
+  printUpdateCost(o);
   return 0;
 }
