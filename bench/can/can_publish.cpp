@@ -1,10 +1,10 @@
 // Cost of publishing one measurement on CAN (Google Benchmark), the CAN share
 // of the frame-arrival -> bus latency budget (issue 3: p99 <= 5 ms):
-//   encode()                      3 frames (ANGLE, RATE, TIME) from a Measurement
-//   encode + CandumpLogWriter     3 lines appended to a log file (one write(2)
+//   encode()                      4 frames (ANGLE, RATE, TIME, RATESIGMA) from a Measurement
+//   encode + CandumpLogWriter     4 lines appended to a log file (one write(2)
 //                                 each, fdatasync once a second as configured)
-//   encode + SocketCanTransport   3 frames to vcan0 (only where vcan0 exists)
-// Each iteration is timed on its own; p50/p99/max are per publish (3 frames).
+//   encode + SocketCanTransport   4 frames to vcan0 (only where vcan0 exists)
+// Each iteration is timed on its own; p50/p99/max are per publish (4 frames).
 //   build/bin/can_publish [--benchmark_filter=...]  [GONIO_CAN_BENCH_DIR=dir for the log]
 #include <benchmark/benchmark.h>
 #include <net/if.h>

@@ -142,8 +142,10 @@ def check_session(ok_rows, found, want):
             fail(f"ok answer {k} (counter {r['counter']}, truth {r['truth']}): rate "
                  f"{'unknown' if w else 'known'} expected, session says rate_valid={r['rate_valid']}; "
                  f"events {found}")
-        if r["rate_valid"] and abs(r["rate"]) > 0.5:
-            fail(f"ok answer {k} on a hold has a rate of {r['rate']} deg/s")
+        # The true rate on a hold is 0. Right after a (re)start the rate comes
+        # from three answers and says so with a larger sigma.
+        if r["rate_valid"] and abs(r["rate"]) > max(0.5, 4 * r["rate_sigma"]):
+            fail(f"ok answer {k} on a hold has a rate of {r['rate']} deg/s (sigma {r['rate_sigma']})")
         if r["rate_valid"] and not 0 < r["rate_sigma"] < 5:
             fail(f"ok answer {k}: a known rate with a rate sigma of {r['rate_sigma']} deg/s")
         if not r["rate_valid"] and not math.isnan(r["rate_sigma"]):
