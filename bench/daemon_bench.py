@@ -40,7 +40,7 @@ GONIOD = os.path.join(BUILD, "bin", "goniod")
 GONIO = os.path.join(BUILD, "bin", "gonio")
 
 
-def config(tmp, scene, camera_block, bandwidth=16):
+def config(tmp, scene, camera_block, bandwidth=24):
     return f"""
 state_dir: {tmp}/state
 stale_timeout_ms: 500
@@ -125,7 +125,7 @@ def true_rate(t, a):
 def rate_error(scene, seconds):
     tmp = tempfile.mkdtemp(prefix="goniod-rate-")
     fps, freq, ampl = 20, 0.15, 30.0  # the issue's rendered sweep: 28 deg/s peak
-    bandwidth = 16  # the shipped config's rate.rate_bandwidth_hz
+    bandwidth = 24  # the shipped config's rate.rate_bandwidth_hz
     cam = f"""      backend: synthetic
       fps: {fps}
       synthetic:

@@ -7,6 +7,8 @@
 // truth at its stated delay). Pure C++, no images.
 //
 //   rate_accuracy [--sigma DEG] [--seconds S] [--runs N] [--bandwidth HZ]
+//   GRID="bw models step switch jerk_models jerk_min_fps max_sigma;..." rate_accuracy
+//     (only vision::RateFilter variants: how the default bank was chosen)
 //
 // Left out for every estimator alike: the first second of each run and the
 // samples within max(0.25 s, 10 frames) after each jump of a step motion
@@ -331,7 +333,7 @@ struct Score {
 };
 
 struct Options {
-  double sigma_deg = 0.003, seconds = 20, bandwidth_hz = 16;
+  double sigma_deg = 0.003, seconds = 20, bandwidth_hz = 24;
   int runs = 3;
 };
 
@@ -419,7 +421,7 @@ std::vector<Candidate> candidates(const Options& o, int sg_n) {
                [sg_n](double) { return std::make_unique<SavitzkyGolay>(sg_n, 2); }});
   c.push_back({"CV Kalman (before)", [](double) { return std::make_unique<ConstantVelocity>(); }});
   if (std::getenv("GRID")) {
-    // GRID="states bw models step switch;..." : IMM variants only.
+    // GRID="bw models step switch jerk_models jerk_min_fps max_sigma;...": IMM variants only.
     c.clear();
     std::string g = std::getenv("GRID");
     size_t pos = 0;
@@ -428,9 +430,9 @@ std::vector<Candidate> candidates(const Options& o, int sg_n) {
       if (e == std::string::npos) e = g.size();
       gonio::vision::RateFilterOptions ro;
       double max_sigma_deg = 5;
-      std::sscanf(g.substr(pos, e - pos).c_str(), "%d %lf %d %lf %lf %lf %d", &ro.states,
-                  &ro.bandwidth_hz, &ro.models, &ro.model_step, &ro.switch_rate_hz, &max_sigma_deg,
-                  &ro.slow_states);
+      std::sscanf(g.substr(pos, e - pos).c_str(), "%lf %d %lf %lf %d %lf %lf", &ro.bandwidth_hz,
+                  &ro.models, &ro.model_step, &ro.switch_rate_hz, &ro.jerk_models, &ro.jerk_min_fps,
+                  &max_sigma_deg);
       ro.max_rate_sigma_rad_s = max_sigma_deg * kDeg;
       c.push_back({g.substr(pos, e - pos), [ro](double) { return std::make_unique<Imm>(ro); }});
       pos = e + 1;
@@ -439,21 +441,23 @@ std::vector<Candidate> candidates(const Options& o, int sg_n) {
   }
   for (double hz : {4.0, 16.0}) {
     gonio::vision::RateFilterOptions ro;
-    ro.bandwidth_hz = hz, ro.models = 1;
+    ro.bandwidth_hz = hz, ro.models = 1, ro.jerk_models = 0;
     c.push_back({"CA Kalman " + std::to_string(int(hz)) + " Hz",
                  [ro](double) { return std::make_unique<Imm>(ro); }});
   }
   gonio::vision::RateFilterOptions cj;
-  cj.bandwidth_hz = 6, cj.models = 1, cj.states = 4;
+  cj.bandwidth_hz = 6, cj.models = 1, cj.jerk_models = 1, cj.jerk_min_fps = 0;
   c.push_back({"constant-jerk Kalman 6 Hz", [cj](double) { return std::make_unique<Imm>(cj); }});
   c.push_back(
       {"adaptive CA 0.5-16 Hz", [](double) { return std::make_unique<AdaptiveCa>(0.5, 16.0); }});
+  gonio::vision::RateFilterOptions ca;
+  ca.bandwidth_hz = 16, ca.models = 6, ca.jerk_models = 0;
+  c.push_back({"IMM CA 16-0.5 Hz", [ca](double) { return std::make_unique<Imm>(ca); }});
   gonio::vision::RateFilterOptions ro;
   ro.bandwidth_hz = o.bandwidth_hz;
-  c.push_back({"IMM CA " + fmt(o.bandwidth_hz) + "-" + fmt(o.bandwidth_hz / 32) + " Hz (default)",
+  c.push_back({"IMM " + fmt(o.bandwidth_hz) + "-" + fmt(o.bandwidth_hz / 64) +
+                   " Hz, CJ from 40 fps (default)",
                [ro](double) { return std::make_unique<Imm>(ro); }});
-  ro.states = 4, ro.slow_states = 3, ro.bandwidth_hz = 24;
-  c.push_back({"IMM CJ 24 + CA 12-0.75 Hz", [ro](double) { return std::make_unique<Imm>(ro); }});
   c.push_back({"fixed-lag smoother, 3 frames, CA 8 Hz",
                [](double) { return std::make_unique<FixedLag>(8.0, 3); }, 3});
   return c;

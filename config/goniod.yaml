@@ -69,17 +69,17 @@ axes:
       mismatch_floor_px: 0.1                      # corner noise floor (px RMS per point) of the
                                                   # moved-camera test; the calibration's rms_px if larger
       mismatch_p: 1.0e-6                          # its false-alarm probability per frame
-    rate:                                         # a bank of Kalman filters, 16 down to 0.5 Hz (issue 12)
-      rate_bandwidth_hz: 16                       # the rate follows motion up to about this frequency
+    rate:                                         # a bank of Kalman filters, 24 down to 0.375 Hz (issue 12)
+      rate_bandwidth_hz: 24                       # the rate follows motion up to about this frequency
                                                   # without lag; lower = less noise on holds, more lag
                                                   # on fast motion. No setting delays a steady
                                                   # acceleration. At 60 fps and 0.003 deg answers
                                                   # (bench/README.md, "Issue 12"): RMS rate error on
                                                   # a hold / on a 2 Hz, 1 deg sine; delay on a 1 Hz sine
-                                                  #    4: 0.008 / 3.9 deg/s; 5 ms
-                                                  #    8: 0.012 / 0.81 deg/s; 0.6 ms
-                                                  #   16: 0.019 / 0.39 deg/s; 0.5 ms (the default)
-                                                  #   32: 0.030 / 0.39 deg/s; 0.5 ms
+                                                  #    6: 0.012 / 0.69 deg/s; none (1.3 ms ahead)
+                                                  #   12: 0.017 / 0.36 deg/s; none (1.3 ms ahead)
+                                                  #   24: 0.026 / 0.36 deg/s; none (1.3 ms ahead), the default
+                                                  #   48: 0.047 / 0.36 deg/s; none (0.7 ms ahead)
                                                   # (the old accel_noise_deg_s2 is refused: use this)
       min_updates: 3                              # the rate is invalid until this many answers since a
       max_rate_sigma_deg_s: 5.0                   # (re)start and its 1-sigma is at most this

@@ -208,7 +208,7 @@ void readRate(Section r, vision::RateFilterOptions* o) {
   if (r.has("accel_noise_deg_s2")) {
     r.fail("accel_noise_deg_s2",
            "no longer used (the rate filter is now judged by its total error); set "
-           "rate_bandwidth_hz instead (default 16: the rate follows motion up to about 16 Hz "
+           "rate_bandwidth_hz instead (default 24: the rate follows motion up to about 24 Hz "
            "without lag; lower it for less rate noise, see config/goniod.yaml)");
   }
   r.get("rate_bandwidth_hz", &o->bandwidth_hz);

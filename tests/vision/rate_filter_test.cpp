@@ -290,8 +290,8 @@ Errors totalErrors(const Trajectory& tr, double fps, unsigned seed) {
 
 TEST(RateFilterTotalError, FarBelowFrameDifferencingOnEveryMotion) {
   // {fps, the largest ratio to frame differencing on any motion}: the bench
-  // measures at most 0.35 (20 fps), 0.50 (60) and 0.36 (200).
-  for (const auto& [fps, bound] : {std::pair{20.0, 0.45}, {60.0, 0.6}, {200.0, 0.45}}) {
+  // measures at most 0.39 (20 fps), 0.50 (60) and 0.29 (200).
+  for (const auto& [fps, bound] : {std::pair{20.0, 0.45}, {60.0, 0.6}, {200.0, 0.36}}) {
     for (const Trajectory& tr : kTrajectories) {
       const Errors e = totalErrors(tr, fps, 5);
       EXPECT_EQ(e.unknown, 0) << tr.name << " at " << fps << " fps";
@@ -305,7 +305,7 @@ TEST(RateFilterTotalError, FarBelowFrameDifferencingOnEveryMotion) {
 TEST(RateFilterTotalError, TheOldFilterLostToDifferencingOnASine) {
   // The motivating case of issue 12, now won: a 2 Hz, 1 deg sine at 200 fps,
   // where the constant-velocity filter's lag (2.1 deg/s RMS) was worse than
-  // frame differencing's noise (0.9). The bank's error must be a third of it.
+  // frame differencing's noise (0.9). The bank's error is 0.29 of it in the bench.
   const Errors e = totalErrors(kTrajectories[3], 200, 9);
   EXPECT_LT(e.filter, e.differencing / 2.5) << e.filter / kDeg << " vs " << e.differencing / kDeg;
   EXPECT_LT(e.filter / kDeg, 0.45);
@@ -313,7 +313,8 @@ TEST(RateFilterTotalError, TheOldFilterLostToDifferencingOnASine) {
 
 TEST(RateFilterTotalError, NoDelayOnAConstantAcceleration) {
   // theta = a t^2 / 2: a filter with a delay D reads a (t - D). The
-  // constant-acceleration models have none; allow a tenth of a frame.
+  // bank's models have none (constant acceleration or jerk); allow a tenth
+  // of a frame.
   const double fps = 60, a = 50 * kDeg;
   RateFilter f;
   double sum = 0;

@@ -13,7 +13,8 @@ namespace {
 
 constexpr double kRateVariance0 = 1e2;     // (rad/s)^2: unknown at a (re)start
 constexpr double kDerivativeGrowth = 1e2;  // and each further derivative 100 times more
-constexpr double kNoiseSmoothing = 0.05;   // per measurement: sigma and dt vary a little
+constexpr double kNoiseSmoothing = 0.05;
+constexpr int kMaxModels = 8;  // per measurement: sigma and dt vary a little
 
 double factorial(int k) { return k <= 1 ? 1.0 : k * factorial(k - 1); }
 
@@ -38,6 +39,15 @@ RateMatrix processNoise(int n, double q, double dt) {
   return Q;
 }
 
+// A model of `order` states among the filter's n: the higher derivatives
+// stay 0 (its transition and noise are 0 there).
+void dynamics(int n, int order, double q, double dt, RateMatrix* F, RateMatrix* Q) {
+  *F = RateMatrix::Zero(n, n);
+  *Q = RateMatrix::Zero(n, n);
+  F->topLeftCorner(order, order) = transition(order, dt);
+  Q->topLeftCorner(order, order) = processNoise(order, q, dt);
+}
+
 // a - b with the angle component on the circle.
 RateVector difference(const RateVector& a, const RateVector& b) {
   RateVector d = a - b;
@@ -49,8 +59,9 @@ RateVector difference(const RateVector& a, const RateVector& b) {
 
 std::string RateFilterOptions::validate() const {
   if (!(bandwidth_hz > 0)) return "bandwidth_hz must be positive";
-  if (states < 2 || states > 5) return "states must be 2 to 5";
-  if (models < 1 || models > 6) return "models must be 1 to 6";
+  if (models < 1 || models > kMaxModels) return "models must be 1 to 8";
+  if (jerk_models < 0 || jerk_models > models) return "jerk_models must be 0 to models";
+  if (!(jerk_min_fps >= 0)) return "jerk_min_fps must be 0 or more";
   if (!(model_step > 1)) return "model_step must be above 1";
   if (!(switch_rate_hz > 0)) return "switch_rate_hz must be positive";
   if (!(reset_gap_s > 0)) return "reset_gap must be positive";
@@ -62,17 +73,22 @@ std::string RateFilterOptions::validate() const {
 }
 
 RateFilter::RateFilter(const RateFilterOptions& options) : options_(options) {
-  options_.states = std::clamp(options_.states, 2, 5);  // validate() says why
-  x_ = RateVector::Zero(options_.states);
-  P_ = RateMatrix::Zero(options_.states, options_.states);
-  bank_.resize(static_cast<size_t>(std::clamp(options_.models, 1, 6)));
+  n_ = options_.jerk_models > 0 ? 4 : 3;
+  x_ = RateVector::Zero(n_);
+  P_ = RateMatrix::Zero(n_, n_);
+  bank_.resize(static_cast<size_t>(std::clamp(options_.models, 1, kMaxModels)));
   double f = options_.bandwidth_hz;
-  for (size_t i = 0; i < bank_.size(); ++i) {
-    bank_[i].omega = 2 * M_PI * f;
-    bank_[i].order = i == 0 || options_.slow_states == 0
-                         ? options_.states
-                         : std::clamp(options_.slow_states, 2, options_.states);
+  for (Model& m : bank_) {
+    m.omega = 2 * M_PI * f;
     f /= options_.model_step;
+  }
+}
+
+// Constant-jerk models only where answers come fast enough to pay for them.
+void RateFilter::chooseOrders(double dt) {
+  const bool jerk = dt * options_.jerk_min_fps <= 1;
+  for (size_t i = 0; i < bank_.size(); ++i) {
+    bank_[i].order = jerk && static_cast<int>(i) < options_.jerk_models ? 4 : 3;
   }
 }
 
@@ -82,7 +98,7 @@ void RateFilter::restart(double t, double z, double R) {
   updates_ = 1;
   t_ = t;
   noise_density_ = 0;  // set from the first interval
-  const int n = options_.states;
+  const int n = n_;
   x_ = RateVector::Zero(n);
   x_[0] = z;
   RateVector p0(n);
@@ -103,18 +119,18 @@ void RateFilter::mix(double dt) {
   if (n == 1) return;
   const double stay = std::exp(-options_.switch_rate_hz * dt);
   const double move = (1 - stay) / static_cast<double>(n - 1);
-  std::array<RateVector, 6> xs;  // at most 6 models (validate())
-  std::array<RateMatrix, 6> Ps;
-  std::array<double, 6> c{};
+  std::array<RateVector, kMaxModels> xs;
+  std::array<RateMatrix, kMaxModels> Ps;
+  std::array<double, kMaxModels> c{};
   for (size_t j = 0; j < n; ++j) {
     for (size_t i = 0; i < n; ++i) c[j] += (i == j ? stay : move) * bank_[i].mu;
     xs[j] = bank_[j].x;
-    RateVector dx = RateVector::Zero(options_.states);
+    RateVector dx = RateVector::Zero(n_);
     for (size_t i = 0; i < n; ++i) {
       dx += (i == j ? stay : move) * bank_[i].mu / c[j] * difference(bank_[i].x, xs[j]);
     }
     xs[j] += dx;
-    Ps[j] = RateMatrix::Zero(options_.states, options_.states);
+    Ps[j] = RateMatrix::Zero(n_, n_);
     for (size_t i = 0; i < n; ++i) {
       const RateVector d = difference(bank_[i].x, xs[j]);
       Ps[j] += (i == j ? stay : move) * bank_[i].mu / c[j] * (bank_[i].P + d * d.transpose());
@@ -131,21 +147,19 @@ void RateFilter::mix(double dt) {
 // the rate across it would be nonsense, so the filter starts again.
 bool RateFilter::isJump(double dt, double z, double R) const {
   if (state_ != 2) return false;
-  const int n = options_.states;
-  const RateMatrix F = transition(n, dt);
-  const double q = noise_density_ * std::pow(bank_.front().omega, 2 * n);
+  const Model& fast = bank_.front();
+  RateMatrix F, Q;
+  dynamics(n_, fast.order, noise_density_ * std::pow(fast.omega, 2 * fast.order), dt, &F, &Q);
   const RateVector xp = F * x_;
-  const double S = (F * P_ * F.transpose() + processNoise(n, q, dt))(0, 0) + R;
+  const double S = (F * P_ * F.transpose() + Q)(0, 0) + R;
   const double y = wrapAngle(z - xp[0]);
   return y * y > options_.gate_sigmas * options_.gate_sigmas * S && std::abs(y) > options_.jump_rad;
 }
 
 void RateFilter::updateModel(Model* m, double dt, double z, double R) const {
-  const int n = options_.states, k = m->order;
-  // A model of fewer states keeps the higher derivatives at 0.
-  RateMatrix F = RateMatrix::Zero(n, n), Q = RateMatrix::Zero(n, n);
-  F.topLeftCorner(k, k) = transition(k, dt);
-  Q.topLeftCorner(k, k) = processNoise(k, noise_density_ * std::pow(m->omega, 2 * k), dt);
+  const int n = n_;
+  RateMatrix F, Q;
+  dynamics(n, m->order, noise_density_ * std::pow(m->omega, 2 * m->order), dt, &F, &Q);
   const RateVector xp = F * m->x;
   const RateMatrix Pp = F * m->P * F.transpose() + Q;
   // Innovation on the circle: the measurement's branch nearest the prediction.
@@ -174,11 +188,11 @@ void RateFilter::updateProbabilities() {
 
 void RateFilter::combine() {
   const RateVector ref = bank_.front().x;
-  RateVector dx = RateVector::Zero(options_.states);
+  RateVector dx = RateVector::Zero(n_);
   for (const Model& m : bank_) dx += m.mu * difference(m.x, ref);
   x_ = ref + dx;
   x_[0] = wrapAngle(x_[0]);
-  P_ = RateMatrix::Zero(options_.states, options_.states);
+  P_ = RateMatrix::Zero(n_, n_);
   for (const Model& m : bank_) {
     const RateVector d = difference(m.x, x_);
     P_ += m.mu * (m.P + d * d.transpose());
@@ -198,6 +212,7 @@ void RateFilter::update(double t, double z, double sigma) {
     restart(t, z, R);
     return;
   }
+  if (state_ == 1) chooseOrders(dt);
   mix(dt);
   for (Model& m : bank_) updateModel(&m, dt, z, R);
   updateProbabilities();

@@ -1,17 +1,20 @@
 // Angle and angular rate from a stream of angle measurements, judged by the
 // rate's total error against the true rate (noise and lag together, issue 12).
-// An interacting-multiple-model (IMM) bank of constant-acceleration Kalman
-// filters (state [theta, omega, alpha], white jerk): one model per
-// bandwidth, from bandwidth_hz down in steps of model_step (16, 8, 4, 2, 1,
-// 0.5 Hz by default). On a hold the slow models win (little noise); on a
-// fast sine or a reversal the fast ones (little lag). A constant-acceleration model has no lag on a
-// constant acceleration, so the rate is not delayed the way a constant-velocity filter's or frame
-// differencing's is (bench/README.md, "Issue 12").
+// An interacting-multiple-model (IMM) bank of Kalman filters, one per
+// bandwidth, from bandwidth_hz down in steps of model_step (24, 12, 6, 3,
+// 1.5, 0.75, 0.375 Hz by default): constant-acceleration models (state
+// [theta, omega, alpha], white jerk) and, from 40 fps on, constant-jerk
+// ones for the three fastest. On a hold the slow models win (little noise);
+// on a fast sine or a reversal the fast ones (little lag). None of the
+// models lags on a constant acceleration, so the rate is not delayed the way
+// a constant-velocity filter's or frame differencing's is (bench/README.md,
+// "Issue 12").
 //
 // Each model's process noise is set from its bandwidth and the measurement
-// noise (q = sigma^2 dt (2 pi f)^6: the steady-state filter's poles lie on a
-// circle of radius 2 pi f), so the bandwidths mean the same at any frame rate
-// and answer sigma. The rate's 1-sigma is the bank's combined covariance.
+// noise (q = sigma^2 dt (2 pi f)^(2n) for n states: the steady-state filter's
+// poles lie on a circle of radius 2 pi f), so the bandwidths mean the same at
+// any frame rate and answer sigma. The rate's 1-sigma is the bank's combined
+// covariance (the models' spread included).
 // Pure: the caller passes the times. Radians and seconds inside.
 //
 // The filter says when its rate is known (converged()): a (re)start puts the
@@ -26,7 +29,8 @@
 
 namespace gonio::vision {
 
-// At most 5 states: fixed-capacity Eigen types, no heap allocation per update.
+// At most 5 states (4 are used): fixed-capacity Eigen types, no heap
+// allocation per update.
 using RateVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 5, 1>;
 using RateMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 5, 5>;
 
@@ -35,15 +39,17 @@ struct RateFilterOptions {
   // frequency without lag. Higher = less lag on fast motion (sines of a few
   // Hz, reversals), more rate noise; the bank's slower models keep holds and
   // slow motion quiet whatever this is (bench/README.md, "Issue 12").
-  double bandwidth_hz = 16.0;
-  // States per model: 3 = constant acceleration (white jerk), 4 = constant
-  // jerk (white snap): less lag on smooth motion, more noise on holds.
-  int states = 3;
-  int slow_states = 0;          // states of all models but the fastest; 0 = states
-  int models = 6;               // bank size; 1 = a single Kalman filter
+  double bandwidth_hz = 24.0;
+  int models = 7;               // bank size (24, 12, ... 0.375 Hz); 1 = a single Kalman filter
   double model_step = 2.0;      // each further model's bandwidth is this factor lower
   double switch_rate_hz = 0.3;  // how often the motion is expected to change character
-  double reset_gap_s = 1.0;     // no measurement for longer than this: restart from the next one
+  // From jerk_min_fps answers per second on, the jerk_models fastest models
+  // are constant-jerk (white snap: less lag on fast smooth motion); below it
+  // their extra noise costs more than they gain (bench). The first interval
+  // after a (re)start decides.
+  int jerk_models = 3;
+  double jerk_min_fps = 40;
+  double reset_gap_s = 1.0;  // no measurement for longer than this: restart from the next one
   // An innovation beyond both of these is a jump (tare, a bump of the
   // tripod, a re-lock), not motion: the filter restarts from it.
   double gate_sigmas = 8.0;
@@ -91,13 +97,14 @@ class RateFilter {
  private:
   struct Model {
     double omega = 0;  // bandwidth, rad/s
-    int order = 3;     // states this model moves (the others stay 0)
+    int order = 3;     // states this model moves (3 or 4; the others stay 0)
     double mu = 0;     // model probability
     RateVector x;
     RateMatrix P;
     double log_likelihood = 0;
   };
   void restart(double t_s, double theta_rad, double variance);
+  void chooseOrders(double dt);
   void mix(double dt);
   bool isJump(double dt, double z, double R) const;
   void updateModel(Model* m, double dt, double z, double R) const;
@@ -106,6 +113,7 @@ class RateFilter {
 
   RateFilterOptions options_;
   std::vector<Model> bank_;
+  int n_ = 3;      // states of the filter: 4 when any model can be constant-jerk
   int state_ = 0;  // 0: empty, 1: one measurement, 2: running
   int updates_ = 0;
   int restarts_ = 0;
