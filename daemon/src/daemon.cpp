@@ -198,11 +198,13 @@ bool Daemon::openModbus() {
 
 bool Daemon::openSessionLog() {
   if (cfg_.session_log.empty()) return true;
-  auto log = SessionLog::open(cfg_.session_log);
+  std::string note;
+  auto log = SessionLog::open(cfg_.session_log, &note);
   if (!log) {
     logLine(log.error());
     return false;
   }
+  if (!note.empty()) logLine(note);
   session_ = std::move(log.value());
   return true;
 }

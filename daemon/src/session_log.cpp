@@ -1,7 +1,12 @@
 #include "gonio/daemon/session_log.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 
 namespace gonio::daemon {
@@ -38,26 +43,75 @@ std::string SessionLog::formatRow(const bus::Measurement& m, std::int64_t t_publ
   return s;
 }
 
-io::Result<std::unique_ptr<SessionLog>> SessionLog::open(const std::string& path) {
-  std::error_code ec;
-  const bool fresh = !std::filesystem::exists(path, ec);
-  std::FILE* f = std::fopen(path.c_str(), "a");
-  if (!f) return io::Error{path + ": cannot open the session log: " + std::strerror(errno)};
-  if (fresh) std::fputs(header(), f);
-  return std::unique_ptr<SessionLog>(new SessionLog(f));
+namespace {
+
+// The first line of an existing regular file, with its newline ("" if none).
+std::string firstLine(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "r");
+  if (!f) return {};
+  char buf[1024];
+  std::string line = std::fgets(buf, sizeof buf, f) ? buf : "";
+  std::fclose(f);
+  return line;
 }
 
-SessionLog::~SessionLog() { std::fclose(f_); }
+// A log of other columns is renamed to <path>.<unix time>.old, not appended to.
+std::string setAsideOlderLog(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) == 0)
+    return {};
+  if (firstLine(path) == SessionLog::header()) return {};
+  const std::string aside = path + "." + std::to_string(std::time(nullptr)) + ".old";
+  std::filesystem::rename(path, aside, ec);
+  if (ec) return {};
+  return path + ": its columns are not this version's; kept as " + aside + ", a new log started";
+}
+
+bool writeAll(int fd, const char* p, std::size_t n) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    p += w;
+    n -= static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+}  // namespace
+
+io::Result<std::unique_ptr<SessionLog>> SessionLog::open(const std::string& path,
+                                                         std::string* note) {
+  const std::string aside = setAsideOlderLog(path);
+  if (note) *note = aside;
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return io::Error{path + ": cannot open the session log: " + std::strerror(errno)};
+  struct stat st {};
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size == 0)
+    writeAll(fd, header(), std::strlen(header()));
+  return std::unique_ptr<SessionLog>(new SessionLog(fd));
+}
+
+SessionLog::~SessionLog() {
+  flush();
+  ::close(fd_);
+}
 
 void SessionLog::write(const bus::Measurement& m, std::int64_t t_published_mono_ns) {
   char buf[512];  // every row of finite values fits: no allocation per measurement
   const int n = printRow(buf, sizeof buf, m, t_published_mono_ns);
   if (n >= 0 && static_cast<size_t>(n) < sizeof buf)
-    std::fwrite(buf, 1, static_cast<size_t>(n), f_);
+    pending_.append(buf, static_cast<size_t>(n));
   else
-    std::fputs(formatRow(m, t_published_mono_ns).c_str(), f_);
+    pending_ += formatRow(m, t_published_mono_ns);
+  if (pending_.size() >= kFlushBytes) flush();
 }
 
-void SessionLog::flush() { std::fflush(f_); }
+// One write(2) of whole rows (O_APPEND): a reader sees complete lines.
+void SessionLog::flush() {
+  if (pending_.empty()) return;
+  writeAll(fd_, pending_.data(), pending_.size());
+  pending_.clear();
+}
 
 }  // namespace gonio::daemon

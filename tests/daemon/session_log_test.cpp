@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 #include <sstream>
 #include <vector>
 
@@ -119,4 +121,53 @@ TEST(SessionLog, UnopenableFileIsNamedWithTheReason) {
   EXPECT_NE(log.error().find(path), std::string::npos) << log.error();
   EXPECT_NE(log.error().find("cannot open the session log"), std::string::npos) << log.error();
   EXPECT_NE(log.error().find("No such file"), std::string::npos) << log.error();
+}
+
+// A reader (tail -f) sees whole rows only: nothing reaches the file until a
+// flush or kFlushBytes, and then only complete lines, however many rows.
+TEST(SessionLog, TheFileHoldsWholeRowsOnly) {
+  TempDir dir;
+  const std::string path = dir / "session.csv";
+  auto log = SessionLog::open(path);
+  ASSERT_TRUE(log.ok()) << log.error();
+  const std::string row = SessionLog::formatRow(sample(0, 1), 10);
+  const size_t header = std::string(SessionLog::header()).size();
+  size_t flushed_by_size = 0;
+  for (int i = 0; i < 2000; ++i) {
+    log.value()->write(sample(0, 1), 10);
+    const std::string text = readText(path);
+    ASSERT_EQ((text.size() - header) % row.size(), 0u) << "half a row after " << i + 1 << " rows";
+    if (text.size() > header) flushed_by_size = std::max(flushed_by_size, text.size() - header);
+  }
+  EXPECT_GE(flushed_by_size, SessionLog::kFlushBytes) << "rows were held back past the limit";
+  log.value()->flush();
+  EXPECT_EQ(readText(path).size(), header + 2000 * row.size());
+}
+
+// An older version's log (other columns) is set aside, not appended to.
+TEST(SessionLog, ALogWithOtherColumnsIsSetAsideNotAppendedTo) {
+  TempDir dir;
+  const std::string path = dir / "session.csv";
+  gonio::test::writeText(path, "axis,counter,angle_deg\n0,1,2.5\n");
+  std::string note;
+  {
+    auto log = SessionLog::open(path, &note);
+    ASSERT_TRUE(log.ok()) << log.error();
+    log.value()->write(sample(0, 1), 10);
+  }
+  EXPECT_NE(note.find("kept as"), std::string::npos) << note;
+  const auto lines = split(readText(path), '\n');
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0] + "\n", SessionLog::header());
+  int old = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.str()))
+    if (e.path().extension() == ".old") {
+      ++old;
+      EXPECT_EQ(readText(e.path().string()), "axis,counter,angle_deg\n0,1,2.5\n");
+    }
+  EXPECT_EQ(old, 1);
+  // this version's own log is appended to as before
+  note.clear();
+  ASSERT_TRUE(SessionLog::open(path, &note).ok());
+  EXPECT_TRUE(note.empty()) << note;
 }
