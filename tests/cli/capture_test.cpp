@@ -58,10 +58,18 @@ TEST(GonioVersion, NamesTheVersionAndWhichCameraBackendsAreBuilt) {
 TEST(GonioCameras, SaysForEachDiscoveryBackendWhetherItIsBuilt) {
   TempDir d;
   const auto r = test::runGonio(d, {"cameras", "--json", "--backend", "libcamera"});
-  if (camera::backendBuilt("libcamera")) GTEST_SKIP() << "libcamera is built: vimc tests it";
-  EXPECT_EQ(r.code, 1) << test::describe(r);
-  EXPECT_CONTAINS(r.out, "{\"backend\": \"libcamera\", \"built\": false, \"ok\": false");
-  EXPECT_CONTAINS(r.err, "gonio: error: libcamera: not built in this gonio");
+  if (camera::backendBuilt("libcamera")) {
+    // built: this host has no camera, which is an empty list, not an error,
+    // and nothing of libcamera's own INFO log on stderr
+    EXPECT_EQ(r.code, 0) << test::describe(r);
+    EXPECT_CONTAINS(r.out, "{\"backend\": \"libcamera\", \"built\": true, \"ok\": true");
+    EXPECT_CONTAINS(r.out, "\"cameras\": []");
+    EXPECT_EQ(r.err.find("INFO"), std::string::npos) << r.err;
+  } else {
+    EXPECT_EQ(r.code, 1) << test::describe(r);
+    EXPECT_CONTAINS(r.out, "{\"backend\": \"libcamera\", \"built\": false, \"ok\": false");
+    EXPECT_CONTAINS(r.err, "gonio: error: libcamera: not built in this gonio");
+  }
   const auto file = test::runGonio(d, {"cameras", "--backend", "folder"});
   EXPECT_EQ(file.code, 2) << test::describe(file);
   EXPECT_CONTAINS(file.err, "'folder' is not a backend with discovery");

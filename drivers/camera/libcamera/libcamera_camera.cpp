@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -33,6 +34,10 @@ lc::CameraManager* libcameraManager(std::string* why) {
   static std::unique_ptr<lc::CameraManager> cm;
   std::lock_guard lock(mu);
   if (cm) return cm.get();
+  // libcamera logs INFO lines (in colour) to stderr by default: beside
+  // gonio's one-line messages only its warnings and errors belong. A user's
+  // own LIBCAMERA_LOG_LEVELS wins.
+  ::setenv("LIBCAMERA_LOG_LEVELS", "*:WARN", 0);
   auto m = std::make_unique<lc::CameraManager>();
   const int r = m->start();
   if (r < 0) {
