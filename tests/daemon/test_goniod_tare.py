@@ -67,6 +67,25 @@ def reload_with_corrupt_state(g, c, state):
     return a
 
 
+def reload_with_new_state(g, c, state):
+    """SIGHUP with a valid state file edited by hand: the angle and the Modbus
+    settings registers (33 direction, 34-35 tare offset) show it."""
+    with open(state, "w") as f:
+        f.write("tare_deg: 3.0\ndirection: -1\nenabled: true\n")
+    g.signal(signal.SIGHUP)
+    if not g.read_notify("READY=1", timeout=10):
+        fail("no READY=1 after SIGHUP; stderr:\n" + g.log())
+    time.sleep(0.3)
+    a = settle(c)
+    _, _, offset, direction = read(c)
+    if abs(a + 4.5) > 0.02 or abs(offset - 3.0) > 1e-6 or direction != 0xFFFF:
+        fail(f"after reloading tare 3, direction -1: angle {a} (want -4.5), registers "
+             f"offset {offset} direction 0x{direction:04x}")
+    with open(state, "w") as f:  # corrupt again for the restart phase
+        f.write("tare_deg: 2.5\ndirection: 2\nenabled: true\n")
+    return a
+
+
 def restart_with_refused_state(tmp, port, state):
     """The state file is corrupt at start-up: goniod's copy (.bak) is used; with
     the copy corrupt too, no angle is ok (status bit 9) until a tare write."""
@@ -141,6 +160,7 @@ def main():
         if abs(a4 + 5.0) > 0.02:
             fail(f"after restart the angle is {a4}, expected -5 (tare and direction kept)")
         a5 = reload_with_corrupt_state(g, c, os.path.join(tmp, "state", "rudder.state.yaml"))
+        reload_with_new_state(g, c, os.path.join(tmp, "state", "rudder.state.yaml"))
     finally:
         c.close()
         g.stop()
