@@ -64,6 +64,25 @@ std::string joinNames(const std::vector<std::string>& v) {
   return s;
 }
 
+// A field as a message may quote it: printable, and short (a binary file
+// read as CSV must not put control bytes or a megabyte on the terminal).
+std::string shown(const std::string& field) {
+  constexpr size_t kMax = 40;
+  std::string out;
+  for (size_t i = 0; i < field.size() && i < kMax; ++i) {
+    const unsigned char c = static_cast<unsigned char>(field[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      char hex[5];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    }
+  }
+  if (field.size() > kMax) out += "... (" + std::to_string(field.size()) + " bytes)";
+  return out;
+}
+
 // Header check: the first columns must be `expected`, in order.
 Status checkHeader(const std::string& path, const std::vector<CsvLine>& lines,
                    const std::vector<std::string>& expected) {
@@ -76,7 +95,7 @@ Status checkHeader(const std::string& path, const std::vector<CsvLine>& lines,
                    expected[i] + "' (expected " + joinNames(expected) + ")"};
     if (h[i] != expected[i])
       return Error{path + ":" + std::to_string(lines[0].number) + ": column " +
-                   std::to_string(i + 1) + " is '" + h[i] + "', expected '" + expected[i] +
+                   std::to_string(i + 1) + " is '" + shown(h[i]) + "', expected '" + expected[i] +
                    "' (header must start " + joinNames(expected) + ")"};
   }
   return okStatus();
@@ -126,17 +145,19 @@ Result<std::vector<PointsFrame>> readPointsCsv(const std::string& path,
                    std::to_string(f.size())};
     if (f[0].empty()) return Error{at + "empty frame name"};
     double u = 0, v = 0;
-    if (!parseDouble(f[1], &u)) return Error{at + "u is not a finite number: '" + f[1] + "'"};
-    if (!parseDouble(f[2], &v)) return Error{at + "v is not a finite number: '" + f[2] + "'"};
+    if (!parseDouble(f[1], &u))
+      return Error{at + "u is not a finite number: '" + shown(f[1]) + "'"};
+    if (!parseDouble(f[2], &v))
+      return Error{at + "v is not a finite number: '" + shown(f[2]) + "'"};
     int id = -1;
     if (!f[3].empty()) {
       long l = 0;
       if (!parseInt(f[3], &l) || l < 0)
-        return Error{at + "id must be empty or a non-negative integer, got '" + f[3] + "'"};
+        return Error{at + "id must be empty or a non-negative integer, got '" + shown(f[3]) + "'"};
       if (target && l >= target->numPoints())
-        return Error{at + "id " + f[3] + " is out of range for a " + std::to_string(target->cols) +
-                     "x" + std::to_string(target->rows) + " target (0.." +
-                     std::to_string(target->numPoints() - 1) + ")"};
+        return Error{at + "id " + shown(f[3]) + " is out of range for a " +
+                     std::to_string(target->cols) + "x" + std::to_string(target->rows) +
+                     " target (0.." + std::to_string(target->numPoints() - 1) + ")"};
       id = static_cast<int>(l);
     }
     auto it = index.find(f[0]);
@@ -147,7 +168,7 @@ Result<std::vector<PointsFrame>> readPointsCsv(const std::string& path,
     }
     PointsFrame& fr = frames[it->second];
     if (id >= 0 && !seen_ids[it->second].insert(id).second)
-      return Error{at + "id " + f[3] + " appears twice in frame '" + f[0] + "'"};
+      return Error{at + "id " + shown(f[3]) + " appears twice in frame '" + shown(f[0]) + "'"};
     fr.uv.emplace_back(u, v);
     fr.ids.push_back(id);
     fr.lines.push_back(n);
@@ -198,7 +219,7 @@ std::string anglesCsvText(const std::vector<AngleRow>& rows) {
     if (r.angle_deg) s += fmt(*r.angle_deg, 6);
     s += ",";
     if (r.sigma_deg) s += fmt(*r.sigma_deg, 6);
-    s += "," + r.status + "," + std::to_string(r.points) + ",";
+    s += "," + shown(r.status) + "," + std::to_string(r.points) + ",";
     if (r.rms_px) s += fmt(*r.rms_px, 4);
     s += "\n";
   }
@@ -231,28 +252,30 @@ Result<std::vector<AngleRow>> readAnglesCsv(const std::string& path) {
     if (r.frame.empty()) return Error{at + "empty frame name"};
     r.status = f[3];
     if (r.status.empty() || r.status.find(' ') != std::string::npos)
-      return Error{at + "status must be one word, got '" + f[3] + "'"};
+      return Error{at + "status must be one word, got '" + shown(f[3]) + "'"};
     double v = 0;
     if (!f[1].empty()) {
-      if (!parseDouble(f[1], &v)) return Error{at + "angle_deg is not a number: '" + f[1] + "'"};
+      if (!parseDouble(f[1], &v))
+        return Error{at + "angle_deg is not a number: '" + shown(f[1]) + "'"};
       if (!(v > -180.0 && v <= 180.0))
-        return Error{at + "angle_deg " + f[1] + " is outside (-180, 180]"};
+        return Error{at + "angle_deg " + shown(f[1]) + " is outside (-180, 180]"};
       r.angle_deg = v;
     }
     if (!f[2].empty()) {
       if (!parseDouble(f[2], &v) || v < 0)
-        return Error{at + "sigma_deg is not a non-negative number: '" + f[2] + "'"};
+        return Error{at + "sigma_deg is not a non-negative number: '" + shown(f[2]) + "'"};
       r.sigma_deg = v;
     }
     if (r.status == "ok" && !r.angle_deg) return Error{at + "status ok but no angle_deg"};
     if (r.status != "ok" && r.angle_deg)
-      return Error{at + "angle_deg given but status is '" + r.status + "'"};
+      return Error{at + "angle_deg given but status is '" + shown(r.status) + "'"};
     long p = 0;
     if (!parseInt(f[4], &p) || p < 0)
-      return Error{at + "points is not a non-negative integer: '" + f[4] + "'"};
+      return Error{at + "points is not a non-negative integer: '" + shown(f[4]) + "'"};
     r.points = static_cast<int>(p);
     if (has_rms && !f[5].empty()) {
-      if (!parseDouble(f[5], &v)) return Error{at + "rms_px is not a number: '" + f[5] + "'"};
+      if (!parseDouble(f[5], &v))
+        return Error{at + "rms_px is not a number: '" + shown(f[5]) + "'"};
       r.rms_px = v;
     }
     rows.push_back(r);
@@ -288,7 +311,7 @@ Result<std::vector<TruthRow>> readTruthCsv(const std::string& path) {
     r.frame = f[0];
     if (r.frame.empty()) return Error{at + "empty frame name"};
     if (!parseDouble(f[1], &r.angle_deg))
-      return Error{at + "angle_deg is not a number: '" + f[1] + "'"};
+      return Error{at + "angle_deg is not a number: '" + shown(f[1]) + "'"};
     if (occ_col >= 0) {
       const std::string& o = f[occ_col];
       if (o == "1" || o == "true")
@@ -296,7 +319,7 @@ Result<std::vector<TruthRow>> readTruthCsv(const std::string& path) {
       else if (o == "0" || o == "false")
         r.occluded = false;
       else
-        return Error{at + "occluded must be 0 or 1, got '" + o + "'"};
+        return Error{at + "occluded must be 0 or 1, got '" + shown(o) + "'"};
     }
     rows.push_back(r);
   }

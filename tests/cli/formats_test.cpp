@@ -374,6 +374,8 @@ void PrintTo(const BadCsv& b, std::ostream* os) { *os << token(b.expect); }
 
 class PointsCsvErrors : public ::testing::TestWithParam<BadCsv> {};
 
+const std::string kLongHeader = "frame," + std::string(5000, 'x') + "\n";
+
 TEST_P(PointsCsvErrors, NameFileLineAndProblem) {
   TempDir dir;
   const std::string path = dir / "p.csv";
@@ -392,6 +394,10 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         BadCsv{"", ": empty file"}, BadCsv{"frame,u,v,id\n", ": no points"},
         BadCsv{"frame,x,v,id\nf,1,2,3\n", ":1: column 2 is 'x', expected 'u'"},
+        // a binary file or a terminal escape is quoted printable and short
+        BadCsv{"\x1b[31mgarbage,u,v,id\nf,1,2,3\n", ":1: column 1 is '\\x1b[31mgarbage', expected"},
+        BadCsv{kLongHeader.c_str(),
+               ":1: column 2 is 'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx... (5000 bytes)'"},
         BadCsv{"frame,u,v\nf,1,2\n", ":1: header lacks column 'id'"},
         BadCsv{"frame,u,v,id\nf,1,2,3\nf,one,2,4\n", ":3: u is not a finite number: 'one'"},
         BadCsv{"frame,u,v,id\nf,1,nan,3\n", ":2: v is not a finite number"},
