@@ -46,9 +46,8 @@ add_subdirectory(drivers)
 add_subdirectory(daemon)
 add_subdirectory(systemd)
 
-install(FILES config/goniod.yaml config/gonio.dbc DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/goniod)
-install(DIRECTORY config/calibration DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/goniod)
-install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# Installed files and the Debian package (cpack): packaging/CMakeLists.txt.
+add_subdirectory(packaging)
 
 if(BUILD_TESTING)
   find_package(GTest REQUIRED)

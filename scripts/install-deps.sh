@@ -7,7 +7,8 @@ PACKAGES="cmake ninja-build g++ pkg-config libopencv-dev libceres-dev libeigen3-
 libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev \
 libmodbus-dev libsystemd-dev can-utils mbpoll socat iproute2 python3 python3-pip clang-format \
 libaravis-dev libusb-1.0-0-dev aravis-tools-cli \
-make gcc-12 libelf1 v4l-utils libjpeg-dev"
+make gcc-12 libelf1 v4l-utils libjpeg-dev \
+lintian help2man"
 # Test peers from PyPI (decode CAN logs with the shipped DBC, poll the Modbus server).
 PY_PACKAGES="cantools pymodbus pyserial"
 
