@@ -54,7 +54,7 @@ add_test(NAME vm_runner COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/runner_test.sh ${
 set_tests_properties(vm_runner PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 
 # Driver and daemon tests: each area owns its CMakeLists.txt.
-foreach(sub camera v4l2 can modbus daemon adversarial)
+foreach(sub camera v4l2 can modbus daemon adversarial package)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()
