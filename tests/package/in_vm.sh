@@ -42,8 +42,10 @@ candump -L vcan0 > can.log &
 step start
 systemctl start --no-block goniod
 for _ in $(seq 1 600); do   # the start's states, until active (or 300 s)
-  echo "$(date +%s.%N) $(show ActiveState) $(show SubState)" >> poll.txt
-  is_active && break
+  st=$(systemctl show goniod -p ActiveState -p SubState)   # one reading of both
+  a=$(sed -n 's/^ActiveState=//p' <<< "$st"); s=$(sed -n 's/^SubState=//p' <<< "$st")
+  echo "$(date +%s.%N) $a $s" >> poll.txt
+  [ "$a" = active ] && break
   sleep 0.5
 done
 step active
