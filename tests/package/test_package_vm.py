@@ -219,8 +219,10 @@ def main():
     score = check_security(work)
     check_watchdog(work)
     check_upgrade_and_purge(work, rc)
-    print(f"timings: VM boot to script {steps['script'][1]:.1f} s (uptime), start to active "
-          f"{to_active:.1f} s, start to first CAN frame {first_can:.1f} s; security {score}")
+    print(f"timings: VM boot to script {steps['script'][1]:.1f} s (uptime), dpkg -i "
+          f"{steps['start'][1] - steps['script'][1]:.1f} s, start to active {to_active:.1f} s "
+          f"(boot to active {steps['active'][1]:.1f} s), start to first CAN frame {first_can:.1f} s; "
+          f"security {score}")
     if fails:
         print(f"FAIL: {len(fails)} checks; the VM's files are in {work}")
         sys.exit(1)
