@@ -486,32 +486,6 @@ TEST(TruthCsv, ReadsOptionalOccludedColumn) {
   EXPECT_CONTAINS(u.error(), dir / "u.csv:2: occluded must be 0 or 1");
 }
 
-// ---------------------------------------------------------- atomic writes
-
-TEST(AtomicFile, ReplacesContentsAndLeavesNoTemporaryFile) {
-  TempDir dir;
-  ASSERT_TRUE(writeFileAtomically(dir / "f.txt", "one").ok());
-  ASSERT_TRUE(writeFileAtomically(dir / "f.txt", "two").ok());
-  EXPECT_EQ(slurp(dir / "f.txt"), "two");
-  int files = 0;
-  for (const auto& e : std::filesystem::directory_iterator(dir.path())) {
-    ++files;
-    EXPECT_EQ(e.path().filename(), "f.txt");
-  }
-  EXPECT_EQ(files, 1);
-}
-
-TEST(AtomicFile, FailureNamesThePathAndWritesNothing) {
-  TempDir dir;
-  auto st = writeFileAtomically(dir / "missing/f.txt", "x");
-  ASSERT_FALSE(st.ok());
-  EXPECT_CONTAINS(st.error(), dir / "missing/f.txt");
-  EXPECT_FALSE(std::filesystem::exists(dir / "missing"));
-  auto d = writeFileAtomically(dir.path(), "x");
-  ASSERT_FALSE(d.ok());
-  EXPECT_CONTAINS(d.error(), "is a directory");
-}
-
 // ----------------------------------------------------------------- scenes
 
 TEST(Scenes, EveryPlacementKeepsTheBoardInViewOverItsCalibrationRange) {

@@ -20,6 +20,30 @@ using test::slurp;
 using test::spit;
 using test::TempDir;
 
+TEST(AtomicFile, ReplacesContentsAndLeavesNoTemporaryFile) {
+  TempDir dir;
+  ASSERT_TRUE(io::writeFileAtomically(dir / "f.txt", "one").ok());
+  ASSERT_TRUE(io::writeFileAtomically(dir / "f.txt", "two").ok());
+  EXPECT_EQ(slurp(dir / "f.txt"), "two");
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path())) {
+    ++files;
+    EXPECT_EQ(e.path().filename(), "f.txt");
+  }
+  EXPECT_EQ(files, 1);
+}
+
+TEST(AtomicFile, FailureNamesThePathAndWritesNothing) {
+  TempDir dir;
+  auto st = io::writeFileAtomically(dir / "missing/f.txt", "x");
+  ASSERT_FALSE(st.ok());
+  EXPECT_CONTAINS(st.error(), dir / "missing/f.txt");
+  EXPECT_FALSE(std::filesystem::exists(dir / "missing"));
+  auto d = io::writeFileAtomically(dir.path(), "x");
+  ASSERT_FALSE(d.ok());
+  EXPECT_CONTAINS(d.error(), "is a directory");
+}
+
 TEST(OutputSafety, ASymbolicLinkIsWrittenThroughAndStaysALink) {
   TempDir d;
   spit(d / "real.csv", "old\n");
