@@ -9,6 +9,8 @@
 #include <ctime>
 #include <filesystem>
 
+#include "gonio/io/atomic_file.h"
+
 namespace gonio::daemon {
 
 const char* SessionLog::header() {
@@ -67,17 +69,6 @@ std::string setAsideOlderLog(const std::string& path) {
   return path + ": its columns are not this version's; kept as " + aside + ", a new log started";
 }
 
-bool writeAll(int fd, const char* p, std::size_t n) {
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= static_cast<std::size_t>(w);
-  }
-  return true;
-}
-
 }  // namespace
 
 io::Result<std::unique_ptr<SessionLog>> SessionLog::open(const std::string& path,
@@ -88,7 +79,7 @@ io::Result<std::unique_ptr<SessionLog>> SessionLog::open(const std::string& path
   if (fd < 0) return io::Error{path + ": cannot open the session log: " + std::strerror(errno)};
   struct stat st {};
   if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size == 0)
-    writeAll(fd, header(), std::strlen(header()));
+    (void)io::writeAll(fd, header(), std::strlen(header()));  // as before: best effort
   return std::unique_ptr<SessionLog>(new SessionLog(fd));
 }
 
@@ -110,7 +101,7 @@ void SessionLog::write(const bus::Measurement& m, std::int64_t t_published_mono_
 // One write(2) of whole rows (O_APPEND): a reader sees complete lines.
 void SessionLog::flush() {
   if (pending_.empty()) return;
-  writeAll(fd_, pending_.data(), pending_.size());
+  (void)io::writeAll(fd_, pending_.data(), pending_.size());  // as before: best effort
   pending_.clear();
 }
 

@@ -17,9 +17,21 @@ namespace fs = std::filesystem;
 namespace {
 std::string errnoText() { return std::strerror(errno); }
 
-Status writeAll(int fd, const std::string& contents) {
-  const char* p = contents.data();
-  size_t left = contents.size();
+// A FIFO, a terminal, /dev/stdout: written in place (replacing it would
+// turn a device into a file); nothing to make atomic.
+Status writeInPlace(const std::string& path, const std::string& contents) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) return Error{path + ": cannot write: " + errnoText()};
+  Status st = writeAll(fd, contents.data(), contents.size());
+  ::close(fd);
+  if (!st) return Error{path + ": cannot write: " + st.error()};
+  return okStatus();
+}
+
+Status replaceAtomically(const std::string& path, const std::string& contents);
+}  // namespace
+
+Status writeAll(int fd, const char* p, size_t left) {
   while (left > 0) {
     const ssize_t n = ::write(fd, p, left);
     if (n < 0) {
@@ -31,20 +43,6 @@ Status writeAll(int fd, const std::string& contents) {
   }
   return okStatus();
 }
-
-// A FIFO, a terminal, /dev/stdout: written in place (replacing it would
-// turn a device into a file); nothing to make atomic.
-Status writeInPlace(const std::string& path, const std::string& contents) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
-  if (fd < 0) return Error{path + ": cannot write: " + errnoText()};
-  Status st = writeAll(fd, contents);
-  ::close(fd);
-  if (!st) return Error{path + ": cannot write: " + st.error()};
-  return okStatus();
-}
-
-Status replaceAtomically(const std::string& path, const std::string& contents);
-}  // namespace
 
 Result<std::string> resolveOutputPath(const std::string& path) {
   if (path.empty()) return Error{"no output file named (an empty path)"};
@@ -100,7 +98,7 @@ Status replaceAtomically(const std::string& path, const std::string& contents) {
   ::umask(mask);
   ::fchmod(fd, 0666 & ~mask);
 
-  if (Status st = writeAll(fd, contents); !st) return fail(st.error());
+  if (Status st = writeAll(fd, contents.data(), contents.size()); !st) return fail(st.error());
   if (::fsync(fd) != 0) return fail(errnoText());
   if (::close(fd) != 0) {
     const std::string msg = path + ": cannot write: " + errnoText();

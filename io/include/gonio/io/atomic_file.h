@@ -18,6 +18,10 @@ namespace gonio::io {
 // replaced.
 Status writeFileAtomically(const std::string& path, const std::string& contents);
 
+// All `size` bytes to `fd` (retrying short writes and EINTR); the error is
+// the system's reason.
+Status writeAll(int fd, const char* data, size_t size);
+
 // `path` with its symbolic links followed (the file an output really
 // replaces; dangling links resolve to the missing target).
 Result<std::string> resolveOutputPath(const std::string& path);
